@@ -1,0 +1,11 @@
+"""Closed-form and semi-analytic models of wrist bioimpedance (no meshes).
+
+``LayeredWrist`` holds the parameters (SI units); ``tetrapolar_impedance`` and
+``surface_potential`` evaluate the paper's three-layer model with a buried artery
+(Supplementary Discussion 5.1-5.2); ``ArterySeries`` is the fast path for heartbeat time
+series; ``closed_form`` and ``reference`` are the independent checks.
+"""
+from .layered import surface_potential, tetrapolar_impedance
+from .parameters import TABLE1_RANGES, LayeredWrist
+
+__all__ = ["LayeredWrist", "TABLE1_RANGES", "surface_potential", "tetrapolar_impedance"]

@@ -1,0 +1,1 @@
+"""Signal encoder and signal-tagged physics-informed neural network (Supp. Disc. 7), PyTorch."""

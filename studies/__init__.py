@@ -1,0 +1,1 @@
+"""What users run: sweeps, validation, sensitivity analyses, datasets, the ``wrist-bioz`` CLI."""
