@@ -7,5 +7,7 @@ series; ``closed_form`` and ``reference`` are the independent checks.
 """
 from .layered import surface_potential, tetrapolar_impedance
 from .parameters import TABLE1_RANGES, LayeredWrist
+from .timeseries import ArterySeries, tetrapolar_impedance_series
 
-__all__ = ["LayeredWrist", "TABLE1_RANGES", "surface_potential", "tetrapolar_impedance"]
+__all__ = ["ArterySeries", "LayeredWrist", "TABLE1_RANGES", "surface_potential",
+           "tetrapolar_impedance", "tetrapolar_impedance_series"]

@@ -51,7 +51,7 @@ class QuadratureSettings:
     """Node counts of the fast quadrature (defaults reach ~1e-9 on Z and ~1e-7 on dZ)."""
 
     primary_decades: float = 40.0      # integrate R(u) J0 until e^{-2 u s1} = e^{-40}
-    primary_nodes: int = 16            # Gauss-Legendre nodes per period of J0
+    primary_nodes: int = 16            # Gauss-Legendre nodes per panel (<= one J0 period)
     lambda_xmax: float = 26.0         # lambda (2 sqrt(h^2 + d^2) - a) upper limit
     lambda_near_edges: tuple[float, ...] = (0.0, 0.03, 0.3, 1.0)
     lambda_panel_width: float = 2.0    # in the scaled variable, before the oscillation cap
@@ -91,8 +91,9 @@ def primary_unit_potential(sigma_skin, g1, g2, s1, d2, rho, settings=DEFAULT_QUA
     """
     rho = np.asarray(rho, dtype=float)
     upper = 0.5 * settings.primary_decades / np.min(s1)
-    period = 2.0 * np.pi / np.max(rho)
-    panels = max(4, int(np.ceil(upper / period)))
+    # a panel spans at most one period of J0 and two e-folds of e^{-2 u s1}
+    width = min(2.0 * np.pi / np.max(rho), 1.0 / np.min(s1))
+    panels = int(np.ceil(upper / width))
     u, w = composite_rule(np.linspace(0.0, upper, panels + 1), settings.primary_nodes)
     out = np.empty(rho.shape)
     distances, where = np.unique(rho, return_inverse=True)
