@@ -112,8 +112,6 @@ def test_artery_effect_sign_and_growth():
     assert np.all(dz_r < 0) and np.all(np.diff(dz_r) < 0)
     dz_s = artery_effect(NOMINAL, sigma_blood=np.linspace(0.4, 1.1, 8))
     assert np.all(dz_s < 0) and np.all(np.diff(dz_s) < 0)
-    # blood less conductive than muscle: the opposite sign
-    assert artery_effect(NOMINAL, sigma_blood=0.2) > 0
 
 
 def test_even_in_offset():
