@@ -15,10 +15,11 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def artery_transforms(lam, g1, g2, s1, d2, h, d, nodes, weights, decades):
+def artery_transforms(lam, g1, g2, s1, d2, h, d, nodes, weights, q_nodes, q_weights, decades):
     """P and Q (arrays (G, L)) for geometries g and lambda nodes lam[g, l].
 
-    ``nodes``/``weights``: Gauss-Legendre rule on [-1, 1]; each t integral runs over
+    ``nodes``/``weights`` (P) and ``q_nodes``/``q_weights`` (Q): Gauss-Legendre rules on
+    [-1, 1]; each t integral runs over
     [0, acosh(1 + decades / c)] with c the decay rate of its exponential factor.
     """
     n_geo, n_lam = lam.shape
@@ -51,14 +52,14 @@ def artery_transforms(lam, g1, g2, s1, d2, h, d, nodes, weights, decades):
             # Q on the real contour
             upper = math.acosh(1.0 + decades / (2.0 * lm * gap))
             acc = 0.0
-            for j in range(nodes.size):
-                t = 0.5 * upper * (nodes[j] + 1.0)
+            for j in range(q_nodes.size):
+                t = 0.5 * upper * (q_nodes[j] + 1.0)
                 u = lm * math.cosh(t)
                 e1 = math.exp(-2.0 * u * th)
                 e2 = math.exp(-2.0 * u * tk)
                 dker = 1.0 / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1)
                 # e^{-2uh} N(u) with h = gap + s1 + d2, in decaying exponentials only
                 numer = math.exp(-2.0 * u * gap) * (e1 * e2 + a12 * e1 - a2 - a1 * e2)
-                acc += weights[j] * numer * dker
+                acc += q_weights[j] * numer * dker
             q_out[g, l] = 0.5 * upper * acc
     return p_out, q_out

@@ -58,7 +58,8 @@ class QuadratureSettings:
     lambda_panel_phase: float = 2 * np.pi  # largest phase of cos(lambda rho) across a panel
     lambda_panel_growth: float = 0.25  # panel width grows as width * (1 + growth * x)
     lambda_nodes: int = 8
-    t_nodes: int = 16
+    t_nodes: int = 18                  # t rule of P(lambda)
+    q_t_nodes: int = 12                # t rule of Q(lambda)
     t_decades: float = 36.0            # t integral until e^{-c cosh t} = e^{-36}
     chunk_points: int = 1_500_000      # quadrature points held in memory at once
 
@@ -169,7 +170,7 @@ def artery_transforms_numpy(lam, g1, g2, s1, d2, h, d, settings=DEFAULT_QUADRATU
     # Q: real contour, slowest decay exp(-2 lam (h - s2) cosh t)
     gap = (h - s1 - d2)[:, None]
     upper = np.arccosh(1.0 + settings.t_decades / (2.0 * lam * gap))
-    t, wt = mapped_interval_rule(upper, settings.t_nodes)
+    t, wt = mapped_interval_rule(upper, settings.q_t_nodes)
     u = lam3 * np.cosh(t)
     q = np.einsum("glt,glt->gl", wt, image_kernel(u, g1c, g2c, s1c, d2c, hc))
     return p, q
@@ -178,17 +179,25 @@ def artery_transforms_numpy(lam, g1, g2, s1, d2, h, d, settings=DEFAULT_QUADRATU
 def artery_transforms(lam, g1, g2, s1, d2, h, d, settings=DEFAULT_QUADRATURE):
     """P(lambda) and Q(lambda) (arrays like ``lam``, (G, L)) by the compiled kernel."""
     nodes, weights = gauss_legendre(settings.t_nodes)
+    q_nodes, q_weights = gauss_legendre(settings.q_t_nodes)
     c = lambda v: np.ascontiguousarray(v, dtype=float)
     return _kernels.artery_transforms(c(lam), c(g1), c(g2), c(s1), c(d2), c(h), c(d),
-                                      nodes, weights, float(settings.t_decades))
+                                      nodes, weights, q_nodes, q_weights,
+                                      float(settings.t_decades))
+
+
+def artery_bessel_terms(lam, radius):
+    """K0(lambda a) and I0(lambda a) K1(lambda a) / I1(lambda a), the two radius-dependent
+    terms of Den in eq. (36), from scaled Bessel functions (no overflow at large lambda a)."""
+    x = lam * radius
+    decay = np.exp(-x)
+    return decay * special.k0e(x), decay * special.i0e(x) * special.k1e(x) / special.i1e(x)
 
 
 def artery_denominator(lam, radius, sigma_ratio, q):
-    """Den(lambda) of eq. (36) with scaled Bessel functions (no overflow at large lambda a)."""
-    x = lam * radius
-    decay = np.exp(-x)
-    return decay * (special.k0e(x) + sigma_ratio * special.i0e(x) * special.k1e(x)
-                    / special.i1e(x)) + q
+    """Den(lambda) of eq. (36); ``sigma_ratio`` = sigma_muscle / sigma_blood."""
+    k0, ratio_term = artery_bessel_terms(lam, radius)
+    return k0 + sigma_ratio * ratio_term + q
 
 
 def secondary_prefactor(sigma_skin, g1, g2):

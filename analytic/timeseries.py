@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .layered import (DEFAULT_QUADRATURE, QuadratureSettings, artery_denominator,
+from .layered import (DEFAULT_QUADRATURE, QuadratureSettings, artery_bessel_terms,
+                      artery_denominator,
                       artery_transforms, lambda_rule, primary_unit_potential,
                       reflection_coefficients, secondary_prefactor)
 from .parameters import LayeredWrist
@@ -108,8 +109,9 @@ class ArterySeries:
         while True:
             xa = 0.5 * (a_hi + a_lo) + 0.5 * (a_hi - a_lo) * _chebyshev_points(na)
             xs = 0.5 * (s_hi + s_lo) + 0.5 * (s_hi - s_lo) * _chebyshev_points(ns)
-            coef = _chebyshev_coefficients_2d(self.artery_impedance_exact(xa[:, None],
-                                                                          xs[None, :]))
+            k0, ratio_term = artery_bessel_terms(self._lam, xa[:, None])    # (na+1, L)
+            den = (k0 + self._q)[:, None, :] + xs[None, :, None] * ratio_term[:, None, :]
+            coef = _chebyshev_coefficients_2d(np.sum(self._numer / den, axis=-1))
             tail_a = np.max(np.abs(coef[-2:, :])) if na > 2 else 0.0
             tail_s = np.max(np.abs(coef[:, -2:])) if ns > 2 else 0.0
             done_a = tail_a <= self.tolerance * scale

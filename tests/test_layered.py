@@ -66,7 +66,7 @@ def test_artery_transforms_homogeneous_closed_form(offset):
     one = lambda x: np.array([x])
     args = (one(0.0), one(0.0), one(2e-3), one(0.5e-3), one(h), one(offset))
     for transforms in (layered.artery_transforms, layered.artery_transforms_numpy):
-        p, q = transforms(lam, *args, QuadratureSettings(t_nodes=32))
+        p, q = transforms(lam, *args, QuadratureSettings(t_nodes=32, q_t_nodes=32))
         np.testing.assert_allclose(p[0], special.k0(lam[0] * np.hypot(h, offset)), rtol=1e-9)
         np.testing.assert_allclose(q[0], special.k0(2 * lam[0] * h), rtol=1e-9)
 

@@ -1,0 +1,57 @@
+"""The ``wrist-bioz`` command line: values, errors (exit 2, one line), demo outputs."""
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from analytic import LayeredWrist, tetrapolar_impedance
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "studies.cli", *args], capture_output=True,
+                          text=True)
+
+
+def test_analytic_default_is_nominal():
+    res = run("analytic", "--json")
+    assert res.returncode == 0
+    out = json.loads(res.stdout)
+    assert out["Z_ohm"] == pytest.approx(tetrapolar_impedance(LayeredWrist.nominal()), rel=1e-12)
+
+
+def test_analytic_options_in_mm():
+    res = run("analytic", "--json", "--skin-thickness-mm", "2.5", "--fat-thickness-mm", "1",
+              "--artery-depth-mm", "6.5", "--artery-radius-mm", "1.5", "--sigma-blood", "0.8")
+    expected = tetrapolar_impedance(LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1e-3,
+                                                 artery_depth=6.5e-3, artery_radius=1.5e-3,
+                                                 sigma_blood=0.8))
+    assert json.loads(res.stdout)["Z_ohm"] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--sigma-skin", "-1"], "sigma_skin"),
+    (["--artery-depth-mm", "2"], "artery_depth"),
+    (["--e1-mm", "0"], "e1"),
+])
+def test_analytic_bad_input_one_line_exit_2(args, field):
+    res = run("analytic", *args)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("wrist-bioz: error:") and field in lines[0]
+    assert "Traceback" not in res.stderr
+
+
+def test_demo_writes_table_and_figure(tmp_path):
+    res = run("demo", "--out", str(tmp_path / "demo"))
+    assert res.returncode == 0, res.stderr
+    table, figure = tmp_path / "demo" / "demo.csv", tmp_path / "demo" / "demo.png"
+    assert f"table: {table}" in res.stdout and f"figure: {figure}" in res.stdout
+    rows = list(csv.DictReader(table.open()))
+    assert len(rows) == 50
+    nominal = [r for r in rows if r["sweep"] == "sigma_blood_S_per_m"
+               and abs(float(r["value"]) - 0.7) < 1e-9]
+    assert float(nominal[0]["Z_ohm"]) == pytest.approx(tetrapolar_impedance(), rel=1e-8)
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list((tmp_path / "demo").glob("*.part"))
