@@ -1,0 +1,62 @@
+"""Tissue-tagged tetrahedral meshes: the only link from geometry to physics is a name.
+
+A `TissueMesh` is a scikit-fem `MeshTet` plus, by name, the elements of each tissue, the
+boundary facets of the truncation surface (``outer``) and electrode positions.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from skfem import MeshTet
+
+
+@dataclass
+class TissueMesh:
+    mesh: MeshTet
+    tissue_names: tuple[str, ...]
+    tissue: np.ndarray                        # (n_elements,) index into tissue_names
+    electrodes: dict[str, np.ndarray] = field(default_factory=dict)   # name -> (3,) m
+    outer: np.ndarray | None = None           # facet indices of the truncation boundary
+
+    def __post_init__(self):
+        if self.tissue.shape != (self.mesh.t.shape[1],):
+            raise ValueError(f"tissue has shape {self.tissue.shape}, expected one entry per "
+                             f"element ({self.mesh.t.shape[1]})")
+        if self.tissue.size and (self.tissue.min() < 0 or
+                                 self.tissue.max() >= len(self.tissue_names)):
+            raise ValueError("tissue indices must lie in [0, len(tissue_names))")
+        for name, pos in self.electrodes.items():
+            self.electrodes[name] = np.asarray(pos, dtype=float).reshape(3)
+
+    @classmethod
+    def from_arrays(cls, points, tets, tissue, tissue_names, electrodes=None,
+                    outer_below=None) -> "TissueMesh":
+        """Build from arrays; ``outer_below``: boundary facets whose centroid lies below
+        this z (m) form the truncation boundary (the skin surface z = 0 stays insulated)."""
+        mesh = MeshTet(np.asarray(points, float), np.asarray(tets, np.int64))
+        outer = None
+        if outer_below is not None:
+            facets = mesh.boundary_facets()
+            centroid_z = mesh.p[2, mesh.facets[:, facets]].mean(axis=0)
+            outer = facets[centroid_z < outer_below]
+        return cls(mesh, tuple(tissue_names), np.asarray(tissue, np.int64),
+                   dict(electrodes or {}), outer)
+
+    def elements(self, name: str) -> np.ndarray:
+        if name not in self.tissue_names:
+            raise ValueError(f"unknown tissue {name!r}; this mesh has {self.tissue_names}")
+        return np.flatnonzero(self.tissue == self.tissue_names.index(name))
+
+    def electrode(self, name: str) -> np.ndarray:
+        if name not in self.electrodes:
+            raise ValueError(f"electrode {name!r} is not defined on this mesh; it has "
+                             f"{sorted(self.electrodes)}")
+        return self.electrodes[name]
+
+    def outer_facets_of(self, name: str) -> np.ndarray:
+        """Truncation-boundary facets that belong to elements of tissue ``name``."""
+        if self.outer is None or self.outer.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        owner = self.mesh.f2t[0, self.outer]
+        return self.outer[self.tissue[owner] == self.tissue_names.index(name)]
