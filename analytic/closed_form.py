@@ -93,3 +93,19 @@ def two_layer_tetrapolar_impedance(sigma_top, sigma_bottom, thickness, e1, e2):
     near = two_layer_surface_potential(sigma_top, sigma_bottom, thickness, e1)
     far = two_layer_surface_potential(sigma_top, sigma_bottom, thickness, e1 + e2)
     return 2.0 * (near - far)
+
+
+def two_layer_lower_potential(sigma_top, sigma_bottom, thickness, rho, depth, current=1.0):
+    """Potential (V) in the lower layer (depth >= thickness) of a two-layer half-space, for a
+    point source ``current`` on the surface: I (1 + k) / (2 pi sigma_top)
+    sum_{n>=0} k^n / sqrt(rho^2 + (depth + 2 n t)^2)  (scalar inputs; |k| < 0.999)."""
+    _check_positive(sigma_top=sigma_top, sigma_bottom=sigma_bottom, thickness=thickness)
+    if depth < thickness:
+        raise ValueError(f"depth = {depth!r} must be >= thickness = {thickness!r}")
+    k = (sigma_top - sigma_bottom) / (sigma_top + sigma_bottom)
+    if abs(k) > 0.999:
+        raise ValueError(f"contrast k = {k:.4f}: allowed |k| <= 0.999 for this direct sum")
+    n_max = 1 if k == 0 else int(np.ceil(np.log(1e-17) / np.log(abs(k)))) + 1
+    n = np.arange(n_max, dtype=float)
+    terms = np.power(k, n) / np.hypot(rho, depth + 2.0 * n * thickness)
+    return current * (1 + k) / (2 * np.pi * sigma_top) * float(np.sum(terms))

@@ -65,10 +65,16 @@ def electrode_positions(e1: float, e2: float) -> dict[str, float]:
 
 def build_slab(params: LayeredWrist, resolution: float | str = "default",
                half_width: float = 0.12, depth: float = 0.12,
-               extra_x: tuple[float, ...] = ()) -> SlabMesh:
+               extra_x: tuple[float, ...] = (), surface_size: float = 0.3e-3,
+               electrode_vertices: bool = True) -> SlabMesh:
     """Mesh the slab of ``params`` (scalar fields): domain [-half_width, half_width]^2 in
-    (x, y) and ``depth`` below the skin.  ``extra_x``: further x positions to make vertices
-    on the electrode line (e.g. potential probes)."""
+    (x, y) and ``depth`` below the skin.
+
+    ``surface_size`` (m, times the resolution factor) is the element size at the electrode
+    line, growing by 25 % of the distance from it.  With ``electrode_vertices`` the four
+    electrodes of ``params`` are mesh vertices and the x levels are graded towards them;
+    ``extra_x`` adds further x positions to grade towards (e.g. other electrode gaps).
+    """
     import gmsh
 
     scale = RESOLUTIONS.get(resolution, resolution) if isinstance(resolution, str) else resolution
@@ -85,15 +91,20 @@ def build_slab(params: LayeredWrist, resolution: float | str = "default",
     if half_width < 2 * span or depth < 2 * span:
         raise ValueError(f"half_width = {half_width:g} m and depth = {depth:g} m must be at "
                          f">= 2 x the electrode span {span:g} m")
-    if a > 0 and (abs(d) + a >= half_width or h + a >= depth):
-        raise ValueError("the artery must lie inside the domain")
+    if a > 0 and (abs(d) + 1.1 * a >= half_width or h + 1.1 * a >= depth
+                  or h - 1.05 * a < s2):
+        raise ValueError("the artery must lie inside the domain and at least 5 % of its "
+                         "radius below the fat layer (meshing clearance)")
 
-    h_surface = 0.3e-3 * scale                 # element size at the electrode line
+    h_surface = surface_size * scale           # element size at the electrode line
     growth = 0.25
     h_far = 12e-3 * scale
     xs = electrode_positions(v["e1"], v["e2"])
-    x_levels = graded_levels(list(xs.values()) + list(extra_x), h_surface, growth, h_far,
-                             -half_width, half_width)
+    focus = (list(xs.values()) if electrode_vertices else []) + list(extra_x)
+    if not focus:
+        raise ValueError("nothing to grade the x levels towards: give extra_x or "
+                         "electrode_vertices=True")
+    x_levels = graded_levels(focus, h_surface, growth, h_far, -half_width, half_width)
 
     gmsh.initialize()
     try:
@@ -135,11 +146,18 @@ def build_slab(params: LayeredWrist, resolution: float | str = "default",
         outer_loop = geo.addCurveLoop([H[(2, -1)], -H[(2, 1)], -side_r, -bottom, -side_l])
         holes, artery_surface = [], None
         if a > 0:
-            lc_a = min(a / 5, 1.0e-3) * scale
+            # the artery's polygonal cross section has n_arc equal sides and the area of
+            # the circle (a polygon inscribed in the circle would lose ~(2 pi/n)^2/6 of it)
+            n_arc = 4 * max(8, int(np.ceil(2 * np.pi * a / (4 * min(a / 6, 0.6e-3) * scale))))
+            theta = 2 * np.pi / n_arc
+            a_mesh = a * np.sqrt(theta / np.sin(theta))
+            lc_a = 2 * np.pi * a / n_arc
             cc = geo.addPoint(x0, d, -h, lc_a)
-            ring = [geo.addPoint(x0, d + a * np.cos(t), -h + a * np.sin(t), lc_a)
+            ring = [geo.addPoint(x0, d + a_mesh * np.cos(t), -h + a_mesh * np.sin(t), lc_a)
                     for t in (0, np.pi / 2, np.pi, 3 * np.pi / 2)]
             arcs = [geo.addCircleArc(ring[i], cc, ring[(i + 1) % 4]) for i in range(4)]
+            for arc in arcs:
+                geo.mesh.setTransfiniteCurve(arc, n_arc // 4 + 1)
             circle = geo.addCurveLoop(arcs)
             holes = [circle]
             artery_surface = geo.addPlaneSurface([circle])
@@ -220,7 +238,7 @@ def build_slab(params: LayeredWrist, resolution: float | str = "default",
     remap[used] = np.arange(used.size)
     points, tets = points[:, used], remap[tets]
     electrodes = {}
-    for name, x in xs.items():
+    for name, x in (xs.items() if electrode_vertices else ()):
         dist = np.hypot(np.hypot(points[0] - x, points[1]), points[2])
         k = int(np.argmin(dist))
         if dist[k] > 1e-9:
