@@ -78,9 +78,9 @@ def build_slab(params: LayeredWrist, resolution: float | str = "default",
     import gmsh
 
     scale = RESOLUTIONS.get(resolution, resolution) if isinstance(resolution, str) else resolution
-    if not isinstance(scale, (int, float)) or not 0.2 <= scale <= 5:
+    if not isinstance(scale, (int, float)) or not 0.2 <= scale <= 8:
         raise ValueError(f"resolution = {resolution!r}: allowed {sorted(RESOLUTIONS)} or a "
-                         f"factor in [0.2, 5]")
+                         f"factor in [0.2, 8]")
     if params.shape != ():
         raise ValueError("build_slab takes one parameter set (scalar fields)")
     v = {k: float(np.asarray(getattr(params, k))) for k in params.flat()}

@@ -56,6 +56,16 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+def _cmd_validate(args) -> int:
+    from studies.validate import run_validation
+
+    paths = run_validation(Path(args.out), quick=args.quick,
+                           log=(lambda *_: None) if args.quiet else print)
+    for kind, path in paths.items():
+        print(f"{kind}: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wrist-bioz", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -72,6 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
                                        "conductivity sweeps); prints where its outputs are")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.set_defaults(run=_cmd_demo)
+    validate = sub.add_parser("validate", help="analytical model vs FEM on the slab "
+                                               "(Supp. Disc. 5.3 cases, convergence, truncation)")
+    validate.add_argument("--quick", action="store_true", help="reduced set for CI (minutes)")
+    validate.add_argument("--out", default="out/validate", help="output folder")
+    validate.add_argument("--quiet", action="store_true", help="no progress lines")
+    validate.set_defaults(run=_cmd_validate)
     return parser
 
 

@@ -55,3 +55,27 @@ def test_demo_writes_table_and_figure(tmp_path):
     assert float(nominal[0]["Z_ohm"]) == pytest.approx(tetrapolar_impedance(), rel=1e-8)
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list((tmp_path / "demo").glob("*.part"))
+
+
+def test_validate_quick_writes_all_outputs(tmp_path):
+    import xarray as xr
+
+    out = tmp_path / "val"
+    res = run("validate", "--quick", "--quiet", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    rows = list(csv.DictReader((out / "validation.csv").open()))
+    assert list(rows[0]) == ["case", "parameter", "value", "z_analytic", "z_fem", "rel_diff",
+                             "dz_analytic", "dz_fem", "dz_rel_diff"]
+    cases = {r["case"] for r in rows}
+    assert {"potential", "sigma_blood", "gap", "nominal", "convergence"} <= cases
+    nominal = [r for r in rows if r["case"] == "nominal"][0]
+    # the analytical column is the paper's model, recomputed here independently of the run
+    assert float(nominal["z_analytic"]) == pytest.approx(tetrapolar_impedance(), rel=1e-9)
+    # FEM artery effect at the nominal case: negative, and within 10 % of the converged
+    # value of the full run (-1.2516 ohm; this quick mesh is coarse)
+    assert -1.38 < float(nominal["dz_fem"]) < -1.12
+    # Z agrees with the paper's model to 0.5 % at the nominal case (the layered part is exact)
+    assert float(nominal["rel_diff"]) < 5e-3
+    ds = xr.open_dataset(out / "validation.nc")
+    assert ds.sizes["row"] == len(rows)
+    assert (out / "validation.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,104 @@
+"""FEM of the analytical model's slab: exact layered background + FEM artery field.
+
+The layered half-space without artery has an exact potential (Hankel transform,
+analytic.primary_field; itself verified against closed forms and the adaptive reference),
+so the FEM solves only for the artery's secondary field (fem.secondary).  The point
+electrodes then never need to be resolved by the mesh, and the artery's effect dZ, the
+quantity that carries blood pressure, comes straight out of the FEM with no cancellation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
+from analytic.primary_field import MusclePrimaryTable
+from fem.assemble import TissueOperators
+from fem.mesh import TissueMesh
+from fem.secondary import SecondaryFieldSolver
+from phantoms.slab import build_slab, electrode_positions
+
+
+def admittivities(params: LayeredWrist, sigma_blood: float) -> dict[str, float]:
+    return {"skin": float(params.sigma_skin), "fat": float(params.sigma_fat),
+            "muscle": float(params.sigma_muscle), "blood": float(sigma_blood)}
+
+
+class SlabArteryFEM:
+    """One mesh of ``params``' slab; artery effects for any blood conductivity and any
+    collinear electrode positions within ``focus_x`` (where the mesh is graded)."""
+
+    def __init__(self, params: LayeredWrist, resolution: float | str = "default",
+                 half_width: float = 0.06, order: int = 2, focus_x=None):
+        if float(params.artery_radius) <= 0:
+            raise ValueError("artery_radius must be > 0 for the artery FEM")
+        self.params = params
+        if focus_x is None:
+            focus_x = tuple(electrode_positions(float(params.e1), float(params.e2)).values())
+        slab = build_slab(params, resolution, half_width=half_width, depth=half_width,
+                          extra_x=tuple(focus_x), surface_size=0.6e-3,
+                          electrode_vertices=False)
+        self.mesh = TissueMesh.from_arrays(slab.points, slab.tets, slab.tissue,
+                                           slab.tissue_names, outer_below=-1e-9)
+        self.n_tets = slab.tets.shape[1]
+        self.ops = TissueOperators(self.mesh, order=order)
+        self.solver = SecondaryFieldSolver(self.ops, "blood", "muscle")
+        h, a = float(params.artery_depth), float(params.artery_radius)
+        self.table = MusclePrimaryTable(params, np.sqrt(2) * half_width + 0.05,
+                                        h - 1.1 * a, h + 1.1 * a)
+        self.info: dict = {}
+
+    @property
+    def ndofs(self) -> int:
+        return self.ops.ndofs
+
+    def _gradient(self, sources: dict[float, float]):
+        """grad u_p of point currents {x position (m): current (A)} on the skin line."""
+        def gradient(x):
+            g = np.zeros_like(x)
+            for xs, current in sources.items():
+                dx = x[0] - xs
+                rho = np.hypot(dx, x[1])
+                _, d_rho, d_depth = self.table(rho, -x[2])
+                safe = np.where(rho > 0, rho, 1.0)
+                g += current * np.array([d_rho * dx / safe, d_rho * x[1] / safe, -d_depth])
+            return g
+        return gradient
+
+    def _fields(self, sigma_blood: float, drives: list[dict], far_field_order: int):
+        loads = [self.solver.load(self._gradient(d)) for d in drives]
+        fields, self.info = self.solver.solve(admittivities(self.params, sigma_blood), loads,
+                                              far_field_order=far_field_order, tol=1e-9)
+        return fields
+
+    def artery_effect(self, sigma_blood, gaps) -> np.ndarray:
+        """dZ (ohm) of the symmetric tetrapolar layout, e1 = e2 = g for each (e1, e2) in
+        ``gaps``, for each blood conductivity: array (n_sigma, n_gaps)."""
+        sigmas = np.atleast_1d(np.asarray(sigma_blood, float))
+        out = np.zeros((sigmas.size, len(gaps)))
+        drives, sense = [], []
+        for e1, e2 in gaps:
+            pos = electrode_positions(e1, e2)
+            drives.append({pos["I+"]: 1.0, pos["I-"]: -1.0})
+            sense.append((pos["V+"], pos["V-"]))
+        for i, sigma in enumerate(sigmas):
+            for j, w in enumerate(self._fields(sigma, drives, far_field_order=2)):
+                v = self.solver.values(w, np.array([[sense[j][0], 0, 0], [sense[j][1], 0, 0]]).T)
+                out[i, j] = v[0] - v[1]
+        return out
+
+    def potential_effect(self, sigma_blood: float, x_points) -> np.ndarray:
+        """The artery's contribution (V per A) to the skin potential along the electrode line
+        of a single source at x = 0 (monopole far field)."""
+        (w,) = self._fields(sigma_blood, [{0.0: 1.0}], far_field_order=1)
+        pts = np.zeros((3, len(x_points)))
+        pts[0] = x_points
+        return self.solver.values(w, pts)
+
+
+def layered_impedance(params: LayeredWrist, **overrides) -> float | np.ndarray:
+    """Z of the layered half-space without artery (exact), for z_fem = this + FEM dZ."""
+    return tetrapolar_impedance(params, artery_radius=0.0, **overrides)
+
+
+def layered_potential(params: LayeredWrist, x_points, current: float) -> np.ndarray:
+    return surface_potential(params, np.asarray(x_points), current=current, artery_radius=0.0)

@@ -1,0 +1,211 @@
+"""Analytical model vs FEM: the paper's COMSOL validation (Supp. Disc. 5.3) and more.
+
+``run_validation(out, quick)`` writes ``validation.csv`` (one row per case point, columns
+CSV_COLUMNS), ``validation.nc`` (the same as an xarray Dataset, with provenance) and
+``validation.png``.  z_fem = exact layered impedance + the FEM's artery effect dz_fem
+(see studies.slab_fem); dz is the artery's effect, Z(sigma_blood) - Z(sigma_blood =
+sigma_muscle), which for the FEM equals Z(sigma_blood) - Z(no artery).
+
+Cases: ``potential`` (single 100 uA source, potential along the line; z columns in V),
+``sigma_blood`` (0.5-0.9 S/m), ``gap`` (e1 = e2 = gap, 1-12 mm), ``nominal`` (Supp. Table 1),
+``convergence`` (three mesh levels at the nominal case, observed order, Richardson
+extrapolation) and ``truncation`` (domain size doubled; full run only).  ``--quick`` runs
+two points per sweep on coarse meshes (a smoke test of the pipeline, not converged).  The first three use the paper's
+validation geometry: skin 2.5 mm, SAT 1 mm, artery centre 6.5 mm deep, radius 1.5 mm,
+50 kHz conductivities, DC.
+"""
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
+
+from .slab_fem import SlabArteryFEM, layered_impedance, layered_potential
+
+CSV_COLUMNS = ("case", "parameter", "value", "z_analytic", "z_fem", "rel_diff",
+               "dz_analytic", "dz_fem", "dz_rel_diff")
+
+VALIDATION_GEOMETRY = LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1.0e-3,
+                                   artery_depth=6.5e-3, artery_radius=1.5e-3)
+SOURCE_CURRENT = 100e-6
+
+
+def plan(quick: bool) -> dict:
+    if quick:
+        return {"sigmas": np.array([0.5, 0.9]), "gaps": np.array([3e-3, 12e-3]),
+                "levels": (5.6, 4.0, 2.8), "resolution": 2.8, "half_width": 0.06,
+                "potential_x": np.array([2, 5, 10, 15, 20, 30, 45]) * 1e-3}
+    return {"sigmas": np.linspace(0.5, 0.9, 21), "gaps": np.linspace(1e-3, 12e-3, 21),
+            "levels": (2.0, 1.4, 1.0), "resolution": 1.0, "half_width": 0.06,
+            "potential_x": np.concatenate([np.linspace(1, 10, 10), np.linspace(12, 50, 20)]) * 1e-3}
+
+
+def _row(case, parameter, value, z_an, z_fem, dz_an, dz_fem):
+    return {"case": case, "parameter": parameter, "value": float(value),
+            "z_analytic": float(z_an), "z_fem": float(z_fem),
+            "rel_diff": abs(z_fem - z_an) / abs(z_an),
+            "dz_analytic": float(dz_an), "dz_fem": float(dz_fem),
+            "dz_rel_diff": abs(dz_fem - dz_an) / abs(dz_an) if dz_an != 0 else np.nan}
+
+
+def _paper_dz(params, **kw):
+    p = params.replace(**kw) if kw else params
+    return tetrapolar_impedance(p) - tetrapolar_impedance(p, sigma_blood=p.sigma_muscle)
+
+
+def validation_rows(quick: bool, log=print) -> tuple[list[dict], dict]:
+    cfg = plan(quick)
+    rows, meta = [], {}
+    geo = VALIDATION_GEOMETRY
+    gap_positions = [s * g * f for g in cfg["gaps"] for s in (-1, 1) for f in (0.5, 1.5)]
+    t0 = time.perf_counter()
+    fem = SlabArteryFEM(geo, cfg["resolution"], cfg["half_width"],
+                        focus_x=tuple(gap_positions) + (0.0,))
+    log(f"validation mesh: {fem.n_tets} tets, {fem.ndofs} P2 dofs ({time.perf_counter() - t0:.0f} s)")
+    meta["validation_mesh"] = f"{fem.n_tets} tets, {fem.ndofs} dofs"
+
+    # potential of a single 100 uA source along the line
+    x = cfg["potential_x"]
+    v_an = surface_potential(geo, x, current=SOURCE_CURRENT)
+    dv_an = v_an - surface_potential(geo, x, current=SOURCE_CURRENT, sigma_blood=geo.sigma_muscle)
+    dv_fem = SOURCE_CURRENT * fem.potential_effect(float(geo.sigma_blood), x)
+    v_fem = layered_potential(geo, x, SOURCE_CURRENT) + dv_fem
+    rows += [_row("potential", "z_mm", xi * 1e3, a, f, da, df)
+             for xi, a, f, da, df in zip(x, v_an, v_fem, dv_an, dv_fem)]
+    log(f"potential: max |V_fem - V_analytic| = {np.max(np.abs(v_fem - v_an)) * 1e3:.3f} mV")
+
+    # blood conductivity sweep
+    dz_fem = fem.artery_effect(cfg["sigmas"], [(10e-3, 10e-3)])[:, 0]
+    z_layer = layered_impedance(geo)
+    for s, d in zip(cfg["sigmas"], dz_fem):
+        rows.append(_row("sigma_blood", "sigma_blood_S_per_m", s,
+                         tetrapolar_impedance(geo, sigma_blood=s), z_layer + d,
+                         _paper_dz(geo, sigma_blood=s), d))
+    log(f"sigma_blood: {len(cfg['sigmas'])} points")
+
+    # electrode gap sweep (one matrix, one right-hand side per gap)
+    dz_gap = fem.artery_effect([float(geo.sigma_blood)], [(g, g) for g in cfg["gaps"]])[0]
+    for g, d in zip(cfg["gaps"], dz_gap):
+        rows.append(_row("gap", "gap_mm", g * 1e3, tetrapolar_impedance(geo, e1=g, e2=g),
+                         layered_impedance(geo, e1=g, e2=g) + d, _paper_dz(geo, e1=g, e2=g), d))
+    log(f"gap: {len(cfg['gaps'])} points")
+
+    # nominal case and its mesh convergence (the finest level is the run's resolution)
+    nominal = LayeredWrist.nominal()
+    levels, values = cfg["levels"], []
+    for level in levels:
+        f = SlabArteryFEM(nominal, level, cfg["half_width"])
+        values.append(f.artery_effect([float(nominal.sigma_blood)], [(10e-3, 10e-3)])[0, 0])
+        log(f"nominal at resolution {level}: {f.n_tets} tets, {f.ndofs} dofs, dZ = {values[-1]:.6f} ohm")
+    z_an, dz_an = tetrapolar_impedance(nominal), _paper_dz(nominal)
+    z_layer = layered_impedance(nominal)
+    rows.append(_row("nominal", "resolution", levels[-1], z_an, z_layer + values[-1], dz_an,
+                     values[-1]))
+    f1, f2, f3 = values
+    ratio = levels[0] / levels[1]
+    order = np.log(abs((f1 - f2) / (f2 - f3))) / np.log(ratio) if f2 != f3 else np.inf
+    extrapolated = f3 + (f3 - f2) / (ratio ** order - 1) if np.isfinite(order) else f3
+    disc_error = abs(f3 - extrapolated) / abs(extrapolated)
+    for level, value in zip(levels, values):
+        rows.append(_row("convergence", "resolution", level, z_an, z_layer + value, dz_an, value))
+    rows.append(_row("convergence", "richardson", 0.0, z_an, z_layer + extrapolated, dz_an,
+                     extrapolated))
+    meta.update(observed_order=float(order), richardson_dz_ohm=float(extrapolated),
+                discretisation_error_dz=float(disc_error),
+                discretisation_error_z=float(abs(f3 - extrapolated) / abs(z_layer + extrapolated)))
+    log(f"convergence: observed order {order:.2f}, Richardson dZ = {extrapolated:.6f} ohm, "
+        f"estimated error of dZ {100 * disc_error:.3f} % (of Z {100 * meta['discretisation_error_z']:.5f} %)")
+
+    # truncation: the same resolution in a domain twice as wide and deep (full run only)
+    if not quick:
+        wide = SlabArteryFEM(nominal, levels[-1], 2 * cfg["half_width"])
+        dz_wide = wide.artery_effect([float(nominal.sigma_blood)], [(10e-3, 10e-3)])[0, 0]
+        rows.append(_row("truncation", "half_width_mm", 2e3 * cfg["half_width"], z_an,
+                         z_layer + dz_wide, dz_an, dz_wide))
+        meta.update(truncation_error_dz=float(abs(dz_wide - f3) / abs(dz_wide)),
+                    truncation_error_z=float(abs(dz_wide - f3) / abs(z_layer + dz_wide)))
+        log(f"truncation: dZ {f3:.6f} (half width {cfg['half_width'] * 1e3:.0f} mm) vs "
+            f"{dz_wide:.6f} ohm ({2e3 * cfg['half_width']:.0f} mm): "
+            f"{100 * meta['truncation_error_dz']:.4f} % of dZ")
+    return rows, meta
+
+
+def _atomic(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {k: out / f"validation.{k}" for k in ("csv", "nc", "png")}
+
+    def write_csv(tmp):
+        with open(tmp, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=CSV_COLUMNS)
+            writer.writeheader()
+            for r in rows:
+                writer.writerow({k: (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k])
+                                 for k in CSV_COLUMNS})
+    _atomic(paths["csv"], write_csv)
+
+    ds = xr.Dataset({k: ("row", np.array([r[k] for r in rows])) for k in CSV_COLUMNS},
+                    attrs={**{k: str(v) for k, v in meta.items()},
+                           "z_fem": "exact layered impedance + FEM artery effect (P2)",
+                           "package": "wrist-bioz"})
+    _atomic(paths["nc"], lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
+
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7.5), constrained_layout=True)
+    sel = lambda case: [r for r in rows if r["case"] == case]
+    pot = sel("potential")
+    ax[0, 0].plot([r["value"] for r in pot], [1e3 * r["z_analytic"] for r in pot], "o-", label="paper model")
+    ax[0, 0].plot([r["value"] for r in pot], [1e3 * r["z_fem"] for r in pot], "x--", label="FEM")
+    ax[0, 0].set(xlabel="distance from the 100 uA source (mm)", ylabel="potential (mV)",
+                 yscale="log", title="single source on the skin")
+    ax[0, 0].legend()
+    for case, axis, xlabel in (("sigma_blood", ax[0, 1], "blood conductivity (S/m)"),
+                               ("gap", ax[1, 0], "electrode gap e1 = e2 (mm)")):
+        pts = sel(case)
+        axis.plot([r["value"] for r in pts], [r["dz_analytic"] for r in pts], "o-", label="paper model")
+        axis.plot([r["value"] for r in pts], [r["dz_fem"] for r in pts], "x--", label="FEM")
+        axis.set(xlabel=xlabel, ylabel="artery effect dZ (ohm)", title=f"{case} (validation geometry)")
+        axis.axhline(0, color="0.7", lw=0.8)
+        axis.legend()
+    conv = [r for r in sel("convergence") if r["parameter"] == "resolution"]
+    ax[1, 1].plot([r["value"] for r in conv], [r["dz_fem"] for r in conv], "x-", label="FEM levels")
+    ax[1, 1].axhline(meta["richardson_dz_ohm"], color="C2", ls="--", label="Richardson")
+    ax[1, 1].set(xlabel="mesh size factor", ylabel="nominal dZ (ohm)", xscale="log",
+                 title=f"convergence: order {meta['observed_order']:.2f}, "
+                       f"error {100 * meta['discretisation_error_dz']:.3f} % of dZ")
+    ax[1, 1].legend()
+    fig.suptitle("Analytical model (paper eq. 25-37) vs FEM: the artery effect dZ")
+
+    def save(tmp):
+        fig.savefig(tmp, dpi=110, format="png")
+    try:
+        _atomic(paths["png"], save)
+    finally:
+        plt.close(fig)
+    return paths
+
+
+def run_validation(out: Path, quick: bool = False, log=print) -> dict[str, Path]:
+    rows, meta = validation_rows(quick, log)
+    return write_outputs(rows, meta, out)
