@@ -60,7 +60,8 @@ def _cmd_validate(args) -> int:
     from studies.validate import run_validation
 
     paths = run_validation(Path(args.out), quick=args.quick,
-                           log=(lambda *_: None) if args.quiet else print)
+                           log=(lambda *_: None) if args.quiet else print,
+                           resolution=args.resolution)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -87,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--quick", action="store_true", help="reduced set for CI (minutes)")
     validate.add_argument("--out", default="out/validate", help="output folder")
     validate.add_argument("--quiet", action="store_true", help="no progress lines")
+    validate.add_argument("--resolution", type=float, default=1.0,
+                          help="mesh size factor of the full run (default 1; 2 = coarser)")
     validate.set_defaults(run=_cmd_validate)
     return parser
 

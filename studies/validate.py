@@ -36,13 +36,14 @@ VALIDATION_GEOMETRY = LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1.0e-3,
 SOURCE_CURRENT = 100e-6
 
 
-def plan(quick: bool) -> dict:
+def plan(quick: bool, resolution: float = 1.0) -> dict:
     if quick:
         return {"sigmas": np.array([0.5, 0.9]), "gaps": np.array([3e-3, 12e-3]),
                 "levels": (5.6, 4.0, 2.8), "resolution": 2.8, "half_width": 0.06,
                 "potential_x": np.array([2, 5, 10, 15, 20, 30, 45]) * 1e-3}
     return {"sigmas": np.linspace(0.5, 0.9, 21), "gaps": np.linspace(1e-3, 12e-3, 21),
-            "levels": (2.0, 1.4, 1.0), "resolution": 1.0, "half_width": 0.06,
+            "levels": (2.0 * resolution, 1.4 * resolution, resolution),
+            "resolution": resolution, "half_width": 0.06,
             "potential_x": np.concatenate([np.linspace(1, 10, 10), np.linspace(12, 50, 20)]) * 1e-3}
 
 
@@ -59,8 +60,8 @@ def _paper_dz(params, **kw):
     return tetrapolar_impedance(p) - tetrapolar_impedance(p, sigma_blood=p.sigma_muscle)
 
 
-def validation_rows(quick: bool, log=print) -> tuple[list[dict], dict]:
-    cfg = plan(quick)
+def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[list[dict], dict]:
+    cfg = plan(quick, resolution)
     rows, meta = [], {}
     geo = VALIDATION_GEOMETRY
     gap_positions = [s * g * f for g in cfg["gaps"] for s in (-1, 1) for f in (0.5, 1.5)]
@@ -206,6 +207,10 @@ def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
     return paths
 
 
-def run_validation(out: Path, quick: bool = False, log=print) -> dict[str, Path]:
-    rows, meta = validation_rows(quick, log)
+def run_validation(out: Path, quick: bool = False, log=print,
+                   resolution: float = 1.0) -> dict[str, Path]:
+    """All cases; ``resolution`` is the mesh size factor of the full run (1 = default)."""
+    if not 0.5 <= resolution <= 4:
+        raise ValueError(f"resolution = {resolution:g}: allowed range [0.5, 4]")
+    rows, meta = validation_rows(quick, log, resolution)
     return write_outputs(rows, meta, out)
