@@ -7,28 +7,16 @@ time around the nominal model (like Fig. 3c), and writes a table and a figure.
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from analytic import LayeredWrist, tetrapolar_impedance
 
+from .outputs import write_atomically
+
 RADII = np.linspace(0.62e-3, 1.82e-3, 25)
 SIGMAS = np.linspace(0.3, 1.1, 25)
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename (no partial files)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            write(handle)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def run_demo(out_dir: Path) -> tuple[Path, Path]:
@@ -48,15 +36,18 @@ def run_demo(out_dir: Path) -> tuple[Path, Path]:
     rows += [("sigma_blood_S_per_m", s, z) for s, z in zip(SIGMAS, z_sigma)]
     table = out_dir / "demo.csv"
 
-    def write_table(handle):
-        writer = csv.writer(handle)
+    def write_table(tmp):
+        with open(tmp, "w", newline="") as handle:
+            _write_rows(csv.writer(handle))
+
+    def _write_rows(writer):
         writer.writerow(["sweep", "value", "Z_ohm", "dZ_vs_nominal_ohm",
                          "percent_change_vs_nominal"])
         for sweep, value, z in rows:
             writer.writerow([sweep, f"{value:.6g}", f"{z:.9f}", f"{z - z_nominal:.9f}",
                              f"{100 * (z - z_nominal) / z_nominal:.6f}"])
 
-    _atomic_write(table, write_table)
+    write_atomically(table, write_table)
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
     axes[0].plot(RADII * 1e3, z_radius, "o-", ms=3)
@@ -71,14 +62,8 @@ def run_demo(out_dir: Path) -> tuple[Path, Path]:
     fig.suptitle(f"Three-layer analytical wrist model (paper eq. 37): nominal Z = "
                  f"{z_nominal:.3f} ohm, no artery {z_layered:.3f} ohm")
     figure = out_dir / "demo.png"
-    fd, tmp = tempfile.mkstemp(dir=out_dir, prefix="demo", suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, figure)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+        write_atomically(figure, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
     finally:
         plt.close(fig)
     return table, figure

@@ -17,8 +17,6 @@ validation geometry: skin 2.5 mm, SAT 1 mm, artery centre 6.5 mm deep, radius 1.
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -26,6 +24,7 @@ import numpy as np
 
 from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
 
+from .outputs import write_atomically
 from .slab_fem import SlabArteryFEM, layered_impedance, layered_potential
 
 CSV_COLUMNS = ("case", "parameter", "value", "z_analytic", "z_fem", "rel_diff",
@@ -64,10 +63,12 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
     cfg = plan(quick, resolution)
     rows, meta = [], {}
     geo = VALIDATION_GEOMETRY
-    gap_positions = [s * g * f for g in cfg["gaps"] for s in (-1, 1) for f in (0.5, 1.5)]
+    # the secondary field needs no electrode vertices: grade the mesh towards a regular
+    # set of x positions covering every electrode of the gap sweep
+    reach = 1.5 * max(cfg["gaps"].max(), 10e-3)
     t0 = time.perf_counter()
     fem = SlabArteryFEM(geo, cfg["resolution"], cfg["half_width"],
-                        focus_x=tuple(gap_positions) + (0.0,))
+                        focus_x=tuple(np.linspace(-reach, reach, 13)))
     log(f"validation mesh: {fem.n_tets} tets, {fem.ndofs} P2 dofs ({time.perf_counter() - t0:.0f} s)")
     meta["validation_mesh"] = f"{fem.n_tets} tets, {fem.ndofs} dofs"
 
@@ -137,18 +138,6 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
     return rows, meta
 
 
-def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -165,13 +154,13 @@ def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
             for r in rows:
                 writer.writerow({k: (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k])
                                  for k in CSV_COLUMNS})
-    _atomic(paths["csv"], write_csv)
+    write_atomically(paths["csv"], write_csv)
 
     ds = xr.Dataset({k: ("row", np.array([r[k] for r in rows])) for k in CSV_COLUMNS},
                     attrs={**{k: str(v) for k, v in meta.items()},
                            "z_fem": "exact layered impedance + FEM artery effect (P2)",
                            "package": "wrist-bioz"})
-    _atomic(paths["nc"], lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
+    write_atomically(paths["nc"], lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
 
     fig, ax = plt.subplots(2, 2, figsize=(10, 7.5), constrained_layout=True)
     sel = lambda case: [r for r in rows if r["case"] == case]
@@ -201,7 +190,7 @@ def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
     def save(tmp):
         fig.savefig(tmp, dpi=110, format="png")
     try:
-        _atomic(paths["png"], save)
+        write_atomically(paths["png"], save)
     finally:
         plt.close(fig)
     return paths
