@@ -57,3 +57,17 @@ def test_bad_input():
         cf.two_layer_surface_potential(-1.0, 0.3, 1e-3, 0.01)
     with pytest.raises(ValueError, match="rho"):
         cf.homogeneous_surface_potential(0.3, 0.0)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
+def test_two_layer_lower_potential_matches_hankel_integral():
+    """Image series in the lower layer vs (1 + k)/(2 pi s1) int e^{-u z}/(1 - k e^{-2ut}) J0 du."""
+    s_top, s_bot, t, rho, depth = 0.05, 0.35, 2.5e-3, 6e-3, 5e-3
+    k = (s_top - s_bot) / (s_top + s_bot)
+    kern = lambda u: np.exp(-u * depth) / (1 - k * np.exp(-2 * u * t)) * special.j0(u * rho)
+    edges = np.linspace(0, 45 / depth, 200)
+    total = sum(integrate.quad(kern, a, b, epsabs=0, epsrel=1e-13)[0]
+                for a, b in zip(edges[:-1], edges[1:]))
+    expected = (1 + k) / (2 * np.pi * s_top) * total
+    assert cf.two_layer_lower_potential(s_top, s_bot, t, rho, depth) == pytest.approx(
+        expected, rel=1e-10)
