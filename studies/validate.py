@@ -38,7 +38,7 @@ SOURCE_CURRENT = 100e-6
 def plan(quick: bool, resolution: float = 1.0) -> dict:
     if quick:
         return {"sigmas": np.array([0.5, 0.9]), "gaps": np.array([3e-3, 12e-3]),
-                "levels": (5.6, 4.0, 2.8), "resolution": 2.8, "half_width": 0.06,
+                "levels": (8.0, 5.6, 4.0), "resolution": 4.0, "half_width": 0.06,
                 "potential_x": np.array([2, 5, 10, 15, 20, 30, 45]) * 1e-3}
     return {"sigmas": np.linspace(0.5, 0.9, 21), "gaps": np.linspace(1e-3, 12e-3, 21),
             "levels": (2.0 * resolution, 1.4 * resolution, resolution),
