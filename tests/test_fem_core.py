@@ -51,24 +51,25 @@ def test_primary_field_gradient_and_table():
         table(np.array([0.2]), np.array([5e-3]))
 
 
-def test_point_sources_homogeneous_tetrapolar():
-    p = LayeredWrist(sigma_skin=0.3, sigma_fat=0.3, sigma_muscle=0.3, artery_radius=0.0)
-    ops = TissueOperators(slab_mesh(p), order=1)
-    (field,), _ = PointSourceSolver(ops, ["I+", "I-"]).solve(
-        {"skin": 0.3, "fat": 0.3, "muscle": 0.3}, [{"I+": 1.0, "I-": -1.0}])
+def point_source_impedance(sigma_skin, sigma_below, order):
+    """FEM tetrapolar Z of skin over a uniform medium (no artery), point electrodes."""
+    p = LayeredWrist(sigma_skin=sigma_skin, sigma_fat=sigma_below, sigma_muscle=sigma_below,
+                     artery_radius=0.0)
+    ops = TissueOperators(slab_mesh(p), order=order)
+    gamma = {"skin": sigma_skin, "fat": sigma_below, "muscle": sigma_below}
+    (field,), _ = PointSourceSolver(ops, ["I+", "I-"]).solve(gamma, [{"I+": 1.0, "I-": -1.0}])
     u = field.potential(VPOINTS)
-    assert u[0] - u[1] == pytest.approx(cf.homogeneous_tetrapolar_impedance(0.3, 10e-3, 10e-3),
-                                        rel=5e-4)
+    return u[0] - u[1]
+
+
+def test_point_sources_homogeneous_tetrapolar():
+    assert point_source_impedance(0.3, 0.3, order=1) == pytest.approx(
+        cf.homogeneous_tetrapolar_impedance(0.3, 10e-3, 10e-3), rel=5e-4)
 
 
 def test_point_sources_two_layer_moderate_contrast():
-    p = LayeredWrist(sigma_skin=0.1, sigma_fat=0.3, sigma_muscle=0.3, artery_radius=0.0)
-    ops = TissueOperators(slab_mesh(p), order=2)
-    (field,), _ = PointSourceSolver(ops, ["I+", "I-"]).solve(
-        {"skin": 0.1, "fat": 0.3, "muscle": 0.3}, [{"I+": 1.0, "I-": -1.0}])
-    u = field.potential(VPOINTS)
-    expected = cf.two_layer_tetrapolar_impedance(0.1, 0.3, 2e-3, 10e-3, 10e-3)
-    assert u[0] - u[1] == pytest.approx(expected, rel=2e-3)
+    assert point_source_impedance(0.1, 0.3, order=2) == pytest.approx(
+        cf.two_layer_tetrapolar_impedance(0.1, 0.3, 2e-3, 10e-3, 10e-3), rel=2e-3)
 
 
 def test_secondary_field_equals_total_field_difference():
