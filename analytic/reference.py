@@ -95,12 +95,6 @@ class _PaperIntegrals:
                                                                              decay)
 
 
-def reference_unit_potential(params: LayeredWrist, rho: float, epsrel: float = 1e-10) -> float:
-    """Surface potential per unit current (ohm) at distance rho (m); scalar parameters."""
-    ints = _PaperIntegrals(params, epsrel)
-    return ints.primary(rho) + ints.secondary(rho)
-
-
 def reference_tetrapolar_impedance(params: LayeredWrist | None = None,
                                    epsrel: float = 1e-10, **overrides) -> float:
     """Tetrapolar impedance (ohm) of eq. (37) by nested adaptive quadrature (slow)."""

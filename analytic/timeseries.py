@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from .layered import (DEFAULT_QUADRATURE, QuadratureSettings, artery_bessel_terms,
-                      artery_denominator,
                       artery_transforms, lambda_rule, primary_unit_potential,
                       reflection_coefficients, secondary_prefactor)
 from .parameters import LayeredWrist
@@ -90,14 +89,6 @@ class ArterySeries:
         pref = secondary_prefactor(v["sigma_skin"], g1, g2)
         self._numer = 2.0 * pref * wl[0] * p[0] ** 2 * cos_diff
         self._cache: dict[tuple, np.ndarray] = {}
-
-    # -- exact artery term on a grid -----------------------------------------------------
-    def artery_impedance_exact(self, radius, sigma_ratio) -> np.ndarray:
-        """Z_s by the full lambda sum (for arrays of radius and sigma_muscle/sigma_blood)."""
-        radius, sigma_ratio = np.broadcast_arrays(np.asarray(radius, float),
-                                                  np.asarray(sigma_ratio, float))
-        den = artery_denominator(self._lam, radius[..., None], sigma_ratio[..., None], self._q)
-        return np.sum(self._numer / den, axis=-1)
 
     def _interpolant(self, a_lo, a_hi, s_lo, s_hi):
         key = (a_lo, a_hi, s_lo, s_hi)

@@ -34,7 +34,6 @@ class SlabMesh:
     tissue: np.ndarray
     tissue_names: tuple[str, ...]
     electrodes: dict[str, int] = field(default_factory=dict)
-    domain: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def graded_levels(centres, h_min: float, growth: float, h_max: float, lo: float,
@@ -244,4 +243,4 @@ def build_slab(params: LayeredWrist, resolution: float | str = "default",
         if dist[k] > 1e-9:
             raise RuntimeError(f"electrode {name} at x = {x:g} m is not a mesh vertex")
         electrodes[name] = k
-    return SlabMesh(points, tets, tissue, names, electrodes, (half_width, half_width, depth))
+    return SlabMesh(points, tets, tissue, names, electrodes)

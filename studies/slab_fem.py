@@ -64,8 +64,10 @@ class SlabArteryFEM:
             return g
         return gradient
 
-    def _fields(self, sigma_blood: float, drives: list[dict], far_field_order: int):
-        loads = [self.solver.load(self._gradient(d)) for d in drives]
+    def _loads(self, drives: list[dict]) -> list[np.ndarray]:
+        return [self.solver.load(self._gradient(d)) for d in drives]
+
+    def _fields(self, sigma_blood: float, loads: list[np.ndarray], far_field_order: int):
         fields, self.info = self.solver.solve(admittivities(self.params, sigma_blood), loads,
                                               far_field_order=far_field_order, tol=1e-9)
         return fields
@@ -80,8 +82,9 @@ class SlabArteryFEM:
             pos = electrode_positions(e1, e2)
             drives.append({pos["I+"]: 1.0, pos["I-"]: -1.0})
             sense.append((pos["V+"], pos["V-"]))
+        loads = self._loads(drives)          # independent of the blood conductivity
         for i, sigma in enumerate(sigmas):
-            for j, w in enumerate(self._fields(sigma, drives, far_field_order=2)):
+            for j, w in enumerate(self._fields(sigma, loads, far_field_order=2)):
                 v = self.solver.values(w, np.array([[sense[j][0], 0, 0], [sense[j][1], 0, 0]]).T)
                 out[i, j] = v[0] - v[1]
         return out
@@ -89,7 +92,7 @@ class SlabArteryFEM:
     def potential_effect(self, sigma_blood: float, x_points) -> np.ndarray:
         """The artery's contribution (V per A) to the skin potential along the electrode line
         of a single source at x = 0 (monopole far field)."""
-        (w,) = self._fields(sigma_blood, [{0.0: 1.0}], far_field_order=1)
+        (w,) = self._fields(sigma_blood, self._loads([{0.0: 1.0}]), far_field_order=1)
         pts = np.zeros((3, len(x_points)))
         pts[0] = x_points
         return self.solver.values(w, pts)

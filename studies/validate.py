@@ -54,9 +54,11 @@ def _row(case, parameter, value, z_an, z_fem, dz_an, dz_fem):
             "dz_rel_diff": abs(dz_fem - dz_an) / abs(dz_an) if dz_an != 0 else np.nan}
 
 
-def _paper_dz(params, **kw):
+def _paper(params, **kw) -> tuple[float, float]:
+    """The paper model's Z and its artery effect dZ = Z - Z(sigma_blood = sigma_muscle)."""
     p = params.replace(**kw) if kw else params
-    return tetrapolar_impedance(p) - tetrapolar_impedance(p, sigma_blood=p.sigma_muscle)
+    z = tetrapolar_impedance(p)
+    return z, z - tetrapolar_impedance(p, sigma_blood=p.sigma_muscle)
 
 
 def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[list[dict], dict]:
@@ -86,16 +88,16 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
     dz_fem = fem.artery_effect(cfg["sigmas"], [(10e-3, 10e-3)])[:, 0]
     z_layer = layered_impedance(geo)
     for s, d in zip(cfg["sigmas"], dz_fem):
-        rows.append(_row("sigma_blood", "sigma_blood_S_per_m", s,
-                         tetrapolar_impedance(geo, sigma_blood=s), z_layer + d,
-                         _paper_dz(geo, sigma_blood=s), d))
+        z_an, dz_an = _paper(geo, sigma_blood=s)
+        rows.append(_row("sigma_blood", "sigma_blood_S_per_m", s, z_an, z_layer + d, dz_an, d))
     log(f"sigma_blood: {len(cfg['sigmas'])} points")
 
     # electrode gap sweep (one matrix, one right-hand side per gap)
     dz_gap = fem.artery_effect([float(geo.sigma_blood)], [(g, g) for g in cfg["gaps"]])[0]
     for g, d in zip(cfg["gaps"], dz_gap):
-        rows.append(_row("gap", "gap_mm", g * 1e3, tetrapolar_impedance(geo, e1=g, e2=g),
-                         layered_impedance(geo, e1=g, e2=g) + d, _paper_dz(geo, e1=g, e2=g), d))
+        z_an, dz_an = _paper(geo, e1=g, e2=g)
+        rows.append(_row("gap", "gap_mm", g * 1e3, z_an, layered_impedance(geo, e1=g, e2=g) + d,
+                         dz_an, d))
     log(f"gap: {len(cfg['gaps'])} points")
 
     # nominal case and its mesh convergence (the finest level is the run's resolution)
@@ -105,7 +107,7 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
         f = SlabArteryFEM(nominal, level, cfg["half_width"])
         values.append(f.artery_effect([float(nominal.sigma_blood)], [(10e-3, 10e-3)])[0, 0])
         log(f"nominal at resolution {level}: {f.n_tets} tets, {f.ndofs} dofs, dZ = {values[-1]:.6f} ohm")
-    z_an, dz_an = tetrapolar_impedance(nominal), _paper_dz(nominal)
+    z_an, dz_an = _paper(nominal)
     z_layer = layered_impedance(nominal)
     rows.append(_row("nominal", "resolution", levels[-1], z_an, z_layer + values[-1], dz_an,
                      values[-1]))
