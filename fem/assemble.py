@@ -70,6 +70,15 @@ class TissueOperators:
                 raise ValueError(f"admittivity of {t} = {gamma[t]!r}: allowed range is a "
                                  f"finite value with conductivity > 0 S/m")
 
+    def tissue_matrix(self, name: str, far_field_order: int = 1):
+        """K_t + k R_t: the derivative of A with respect to tissue ``name``'s admittivity."""
+        if name not in self.stiffness:
+            raise ValueError(f"tissue {name!r} is not in the mesh {tuple(self.stiffness)}")
+        term = self.stiffness[name]
+        if name in self.robin:
+            term = term + far_field_order * self.robin[name]
+        return term.tocsr()
+
     def matrix(self, gamma: dict, far_field_order: int = 1):
         """A(gamma) = sum_t gamma_t (K_t + k R_t) as CSR (real if every gamma is real)."""
         self.check_admittivity(gamma)

@@ -1,7 +1,8 @@
 """Tissue-tagged tetrahedral meshes: the only link from geometry to physics is a name.
 
 A `TissueMesh` is a scikit-fem `MeshTet` plus, by name, the elements of each tissue, the
-boundary facets of the truncation surface (``outer``) and electrode positions.
+boundary facets of the truncation surface (``outer``), point electrodes (positions) and
+patch electrodes (boundary facets).
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ class TissueMesh:
     tissue: np.ndarray                        # (n_elements,) index into tissue_names
     electrodes: dict[str, np.ndarray] = field(default_factory=dict)   # name -> (3,) m
     outer: np.ndarray | None = None           # facet indices of the truncation boundary
+    patches: dict[str, np.ndarray] = field(default_factory=dict)      # name -> facet indices
 
     def __post_init__(self):
         if self.tissue.shape != (self.mesh.t.shape[1],):
@@ -28,6 +30,19 @@ class TissueMesh:
             raise ValueError("tissue indices must lie in [0, len(tissue_names))")
         for name, pos in self.electrodes.items():
             self.electrodes[name] = np.asarray(pos, dtype=float).reshape(3)
+        boundary = self.mesh.boundary_facets()
+        for name, facets in self.patches.items():
+            facets = np.unique(np.asarray(facets, dtype=np.int64))
+            if facets.size == 0:
+                raise ValueError(f"patch electrode {name!r} has no surface facets")
+            if not np.all(np.isin(facets, boundary)):
+                raise ValueError(f"patch electrode {name!r}: "
+                                 f"{np.count_nonzero(~np.isin(facets, boundary))} of its facets "
+                                 f"are not on the mesh boundary")
+            self.patches[name] = facets
+        overlap = set(self.electrodes) & set(self.patches)
+        if overlap:
+            raise ValueError(f"electrode name(s) {sorted(overlap)} used for a point and a patch")
 
     @classmethod
     def from_arrays(cls, points, tets, tissue, tissue_names, electrodes=None,
@@ -53,6 +68,18 @@ class TissueMesh:
             raise ValueError(f"electrode {name!r} is not defined on this mesh; it has "
                              f"{sorted(self.electrodes)}")
         return self.electrodes[name]
+
+    def patch(self, name: str) -> np.ndarray:
+        if name not in self.patches:
+            raise ValueError(f"patch electrode {name!r} is not defined on this mesh; it has "
+                             f"{sorted(self.patches)}")
+        return self.patches[name]
+
+    def boundary_facets_where(self, inside) -> np.ndarray:
+        """Boundary facets whose centroid c (3, n) satisfies ``inside(c)`` (e.g. a patch)."""
+        facets = self.mesh.boundary_facets()
+        centroid = self.mesh.p[:, self.mesh.facets[:, facets]].mean(axis=1)
+        return facets[np.asarray(inside(centroid), bool)]
 
     def outer_facets_of(self, name: str) -> np.ndarray:
         """Truncation-boundary facets that belong to elements of tissue ``name``."""

@@ -19,6 +19,7 @@ from skfem.helpers import dot, grad
 
 from .assemble import TissueOperators
 from .solve import solve
+from .sweep import affine_sweep
 
 
 class SecondaryFieldSolver:
@@ -51,6 +52,20 @@ class SecondaryFieldSolver:
         b = -contrast * np.column_stack(loads)
         w, info = solve(a, b, tol=tol)
         return [w[:, j] for j in range(len(loads))], info
+
+    def sweep(self, gamma: dict, load: np.ndarray, anomaly_values, far_field_order: int = 2,
+              tol: float = 1e-10):
+        """w for one load at every admittivity of the anomaly in ``anomaly_values`` (other
+        tissues from ``gamma``), by the reduced-basis sweep: a few full solves for all."""
+        values = np.asarray(anomaly_values)
+        g = dict(gamma)
+        g[self.anomaly] = values[0]
+        a1 = self.ops.tissue_matrix(self.anomaly, far_field_order)
+        a0 = self.ops.matrix(g, far_field_order) - values[0] * a1
+        b_bg = float(np.real(gamma[self.background])) if np.isreal(gamma[self.background]) \
+            else gamma[self.background]
+        w, info = affine_sweep(a0, a1, b_bg * load, -load, values, tol=tol)
+        return [w[:, i] for i in range(values.size)], info
 
     def values(self, w: np.ndarray, points) -> np.ndarray:
         """w at points (3, n) (m)."""

@@ -2,8 +2,10 @@
 
 For large meshes the preconditioner is pyamg smoothed aggregation built on the real part of
 A (the conductivity part; DESIGN.md measured this on 256k nodes), used with CG when A is
-real symmetric and GMRES when it is complex.  One preconditioner serves every right-hand
-side.  A solve that does not converge raises `SolverError`; no NaN is ever returned.
+real symmetric and GMRES when it is complex.  One factorisation or preconditioner serves
+every right-hand side, and a `LinearSolver` can lend its preconditioner to a nearby matrix
+(another blood conductivity).  A solve that does not converge raises `SolverError`; no NaN
+is ever returned.
 """
 from __future__ import annotations
 
@@ -17,59 +19,90 @@ class SolverError(RuntimeError):
     """The linear solver did not reach its tolerance."""
 
 
+def relative_residual(a, x, b) -> float:
+    return float(np.linalg.norm(a @ x - b) / max(np.linalg.norm(b), 1e-300))
+
+
 def _check(a, x, b, tol, what):
-    res = np.linalg.norm(a @ x - b) / max(np.linalg.norm(b), 1e-300)
+    res = relative_residual(a, x, b)
     if not np.all(np.isfinite(x)) or res > max(10 * tol, 1e-12):
         raise SolverError(f"{what}: relative residual {res:.2e} above the tolerance {tol:.1e}")
     return res
 
 
-def solve(a, b, tol: float = 1e-10, maxiter: int = 2000, method: str = "auto"):
-    """Solve A x = b for one (n,) or several (n, m) right-hand sides.
+class LinearSolver:
+    """Solves A x = b for any number of right-hand sides.
 
-    Returns (x, info) with info = {"method", "iterations", "residual"}.
-    """
-    if method not in ("auto", "direct", "amg"):
-        raise ValueError(f"method = {method!r}: allowed 'auto', 'direct', 'amg'")
-    b = np.asarray(b)
-    columns = b.reshape(b.shape[0], -1)
-    n = a.shape[0]
-    use_direct = method == "direct" or (method == "auto" and n < DIRECT_BELOW)
-    dtype = np.result_type(a.dtype, columns.dtype)
-    out = np.empty(columns.shape, dtype=dtype)
-    info = {"method": "direct" if use_direct else "amg", "iterations": [], "residual": []}
-    if use_direct:
-        lu = spla.splu(a.tocsc().astype(dtype))
+    ``method``: 'direct' (SuperLU), 'amg' (pyamg smoothed aggregation + CG/GMRES) or 'auto'
+    (direct below DIRECT_BELOW unknowns).  ``preconditioner_from``: an AMG `LinearSolver`
+    of a matrix close to A whose hierarchy is reused (no new set-up)."""
+
+    def __init__(self, a, method: str = "auto", tol: float = 1e-10, maxiter: int = 2000,
+                 preconditioner_from: "LinearSolver | None" = None):
+        if method not in ("auto", "direct", "amg"):
+            raise ValueError(f"method = {method!r}: allowed 'auto', 'direct', 'amg'")
+        self.a = a.tocsr()
+        self.tol, self.maxiter = tol, maxiter
+        n = a.shape[0]
+        if preconditioner_from is not None and preconditioner_from.method == "amg":
+            method = "amg"
+        self.method = ("direct" if method == "direct" or (method == "auto" and n < DIRECT_BELOW)
+                       else "amg")
+        self.is_complex = np.iscomplexobj(self.a.data)
+        if self.method == "direct":
+            self._lu = spla.splu(self.a.tocsc())
+            return
+        if preconditioner_from is not None:
+            self._pc = preconditioner_from._pc
+        else:
+            import pyamg
+            real_part = self.a.real.tocsr() if self.is_complex else self.a
+            ml = pyamg.smoothed_aggregation_solver(real_part, symmetry="hermitian",
+                                                   max_coarse=500)
+            self._pc = ml.aspreconditioner(cycle="V")
+
+    def solve(self, b, x0=None):
+        """x for b of shape (n,) or (n, m); returns (x, info) with info = {"method",
+        "iterations", "residual"}.  ``x0``: initial guesses, same shape as b (Krylov only)."""
+        b = np.asarray(b)
+        columns = b.reshape(b.shape[0], -1)
+        guesses = None if x0 is None else np.asarray(x0).reshape(columns.shape)
+        dtype = np.result_type(self.a.dtype, columns.dtype)
+        out = np.empty(columns.shape, dtype=dtype)
+        info = {"method": self.method, "iterations": [], "residual": []}
         for j in range(columns.shape[1]):
-            out[:, j] = lu.solve(columns[:, j].astype(dtype))
-            info["residual"].append(_check(a, out[:, j], columns[:, j], tol, "direct solve"))
+            rhs = columns[:, j].astype(dtype)
+            if self.method == "direct":
+                out[:, j] = self._lu.solve(rhs.astype(np.result_type(self.a.dtype, rhs)))
+                info["iterations"].append(0)
+            else:
+                out[:, j], count = self._krylov(rhs, None if guesses is None else guesses[:, j])
+                info["iterations"].append(count)
+            info["residual"].append(_check(self.a, out[:, j], rhs, self.tol,
+                                           f"{self.method} solve"))
         return out.reshape(b.shape), info
 
-    import pyamg
-    real_part = a.real.tocsr() if np.iscomplexobj(a.data) else a.tocsr()
-    ml = pyamg.smoothed_aggregation_solver(real_part, symmetry="hermitian", max_coarse=500)
-    pc = ml.aspreconditioner(cycle="V")
-    if np.iscomplexobj(a.data) or np.iscomplexobj(columns):
-        m_op = spla.LinearOperator(a.shape, dtype=complex,
-                                   matvec=lambda r: pc @ r.real + 1j * (pc @ r.imag))
-    else:
-        m_op = pc
-    for j in range(columns.shape[1]):
+    def _krylov(self, rhs, x0):
         count = [0]
 
         def callback(_):
             count[0] += 1
-        rhs = columns[:, j].astype(dtype)
-        if dtype == complex:
-            x, flag = spla.gmres(a, rhs, rtol=tol, atol=0.0, restart=100, maxiter=maxiter,
-                                 M=m_op, callback=callback, callback_type="pr_norm")
+        pc = self._pc
+        if np.iscomplexobj(rhs) or self.is_complex:
+            m_op = spla.LinearOperator(self.a.shape, dtype=complex,
+                                       matvec=lambda r: pc @ r.real + 1j * (pc @ r.imag))
+            x, flag = spla.gmres(self.a, rhs, x0=x0, rtol=self.tol, atol=0.0, restart=100,
+                                 maxiter=self.maxiter, M=m_op, callback=callback,
+                                 callback_type="pr_norm")
         else:
-            x, flag = spla.cg(a, rhs, rtol=tol, atol=0.0, maxiter=maxiter, M=m_op,
-                              callback=callback)
+            x, flag = spla.cg(self.a, rhs, x0=x0, rtol=self.tol, atol=0.0,
+                              maxiter=self.maxiter, M=pc, callback=callback)
         if flag != 0:
             raise SolverError(f"Krylov solver stopped with flag {flag} after {count[0]} "
-                              f"iterations (tolerance {tol:.1e})")
-        out[:, j] = x
-        info["iterations"].append(count[0])
-        info["residual"].append(_check(a, x, rhs, tol, "AMG-Krylov solve"))
-    return out.reshape(b.shape), info
+                              f"iterations (tolerance {self.tol:.1e})")
+        return x, count[0]
+
+
+def solve(a, b, tol: float = 1e-10, maxiter: int = 2000, method: str = "auto"):
+    """Solve A x = b for one (n,) or several (n, m) right-hand sides; returns (x, info)."""
+    return LinearSolver(a, method, tol, maxiter).solve(b)

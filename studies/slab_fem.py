@@ -1,5 +1,8 @@
 """FEM of the analytical model's slab: exact layered background + FEM artery field.
 
+For the validation the layered part is also computed by an independent total-field FEM
+(fem.axisymmetric, `layered_fem`), so Z_fem = Z_layered,FEM + dZ_FEM is FEM throughout.
+
 The layered half-space without artery has an exact potential (Hankel transform,
 analytic.primary_field; itself verified against closed forms and the adaptive reference),
 so the FEM solves only for the artery's secondary field (fem.secondary).  The point
@@ -13,6 +16,7 @@ import numpy as np
 from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
 from analytic.primary_field import MusclePrimaryTable
 from fem.assemble import TissueOperators
+from fem.axisymmetric import LayeredPointSourceFEM
 from fem.mesh import TissueMesh
 from fem.secondary import SecondaryFieldSolver
 from phantoms.slab import build_slab, electrode_positions
@@ -83,9 +87,19 @@ class SlabArteryFEM:
             drives.append({pos["I+"]: 1.0, pos["I-"]: -1.0})
             sense.append((pos["V+"], pos["V-"]))
         loads = self._loads(drives)          # independent of the blood conductivity
-        for i, sigma in enumerate(sigmas):
-            for j, w in enumerate(self._fields(sigma, loads, far_field_order=2)):
-                v = self.solver.values(w, np.array([[sense[j][0], 0, 0], [sense[j][1], 0, 0]]).T)
+        points = [np.array([[s[0], 0, 0], [s[1], 0, 0]]).T for s in sense]
+        if sigmas.size <= 3:
+            fields = [self._fields(s, loads, far_field_order=2) for s in sigmas]
+        else:                                # reduced-basis sweep: a few solves for all
+            fields = [[] for _ in sigmas]
+            gamma = admittivities(self.params, sigmas[0])
+            for load in loads:
+                ws, self.info = self.solver.sweep(gamma, load, sigmas, tol=1e-9)
+                for i, w in enumerate(ws):
+                    fields[i].append(w)
+        for i in range(sigmas.size):
+            for j, w in enumerate(fields[i]):
+                v = self.solver.values(w, points[j])
                 out[i, j] = v[0] - v[1]
         return out
 
@@ -98,10 +112,14 @@ class SlabArteryFEM:
         return self.solver.values(w, pts)
 
 
+def layered_fem(params: LayeredWrist, grading: float = 0.0125) -> LayeredPointSourceFEM:
+    """Independent total-field FEM (axisymmetric) of ``params``' layers without artery."""
+    return LayeredPointSourceFEM([float(params.sigma_skin), float(params.sigma_fat),
+                                  float(params.sigma_muscle)],
+                                 [float(params.skin_thickness), float(params.fat_thickness)],
+                                 grading=grading)
+
+
 def layered_impedance(params: LayeredWrist, **overrides) -> float | np.ndarray:
     """Z of the layered half-space without artery (exact), for z_fem = this + FEM dZ."""
     return tetrapolar_impedance(params, artery_radius=0.0, **overrides)
-
-
-def layered_potential(params: LayeredWrist, x_points, current: float) -> np.ndarray:
-    return surface_potential(params, np.asarray(x_points), current=current, artery_radius=0.0)

@@ -2,9 +2,11 @@
 
 ``run_validation(out, quick)`` writes ``validation.csv`` (one row per case point, columns
 CSV_COLUMNS), ``validation.nc`` (the same as an xarray Dataset, with provenance) and
-``validation.png``.  z_fem = exact layered impedance + the FEM's artery effect dz_fem
-(see studies.slab_fem); dz is the artery's effect, Z(sigma_blood) - Z(sigma_blood =
-sigma_muscle), which for the FEM equals Z(sigma_blood) - Z(no artery).
+``validation.png``.  z_fem is FEM throughout: the layered half-space by the axisymmetric
+total-field FEM (fem.axisymmetric, point source with its singularity subtracted) plus the
+artery's effect dz_fem from the 3-D secondary-field FEM (studies.slab_fem); dz is the
+artery's effect, Z(sigma_blood) - Z(sigma_blood = sigma_muscle), which for the FEM equals
+Z(sigma_blood) - Z(no artery).
 
 Cases: ``potential`` (single 100 uA source, potential along the line; z columns in V),
 ``sigma_blood`` (0.5-0.9 S/m), ``gap`` (e1 = e2 = gap, 1-12 mm), ``nominal`` (Supp. Table 1),
@@ -25,7 +27,7 @@ import numpy as np
 from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
 
 from .outputs import write_atomically
-from .slab_fem import SlabArteryFEM, layered_impedance, layered_potential
+from .slab_fem import SlabArteryFEM, layered_fem, layered_impedance
 
 CSV_COLUMNS = ("case", "parameter", "value", "z_analytic", "z_fem", "rel_diff",
                "dz_analytic", "dz_fem", "dz_rel_diff")
@@ -37,10 +39,11 @@ SOURCE_CURRENT = 100e-6
 
 def plan(quick: bool, resolution: float = 1.0) -> dict:
     if quick:
-        return {"sigmas": np.array([0.5, 0.9]), "gaps": np.array([3e-3, 12e-3]),
+        return {"sigmas": np.array([0.5, 0.9]), "gaps": np.array([3e-3, 12e-3]), "grading": 0.05,
                 "levels": (8.0, 5.6, 4.0), "resolution": 4.0, "half_width": 0.06,
                 "potential_x": np.array([2, 5, 10, 15, 20, 30, 45]) * 1e-3}
     return {"sigmas": np.linspace(0.5, 0.9, 21), "gaps": np.linspace(1e-3, 12e-3, 21),
+            "grading": 0.0125 * resolution,
             "levels": (2.0 * resolution, 1.4 * resolution, resolution),
             "resolution": resolution, "half_width": 0.06,
             "potential_x": np.concatenate([np.linspace(1, 10, 10), np.linspace(12, 50, 20)]) * 1e-3}
@@ -73,20 +76,25 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
                         focus_x=tuple(np.linspace(-reach, reach, 13)))
     log(f"validation mesh: {fem.n_tets} tets, {fem.ndofs} P2 dofs ({time.perf_counter() - t0:.0f} s)")
     meta["validation_mesh"] = f"{fem.n_tets} tets, {fem.ndofs} dofs"
+    t0 = time.perf_counter()
+    layers = layered_fem(geo, cfg["grading"])
+    log(f"layered total-field FEM (axisymmetric): {layers.ndofs} P2 dofs "
+        f"({time.perf_counter() - t0:.0f} s)")
+    meta["layered_mesh"] = f"axisymmetric, {layers.n_triangles} triangles, {layers.ndofs} dofs"
 
     # potential of a single 100 uA source along the line
     x = cfg["potential_x"]
     v_an = surface_potential(geo, x, current=SOURCE_CURRENT)
     dv_an = v_an - surface_potential(geo, x, current=SOURCE_CURRENT, sigma_blood=geo.sigma_muscle)
     dv_fem = SOURCE_CURRENT * fem.potential_effect(float(geo.sigma_blood), x)
-    v_fem = layered_potential(geo, x, SOURCE_CURRENT) + dv_fem
+    v_fem = SOURCE_CURRENT * layers.surface_potential(x) + dv_fem
     rows += [_row("potential", "z_mm", xi * 1e3, a, f, da, df)
              for xi, a, f, da, df in zip(x, v_an, v_fem, dv_an, dv_fem)]
     log(f"potential: max |V_fem - V_analytic| = {np.max(np.abs(v_fem - v_an)) * 1e3:.3f} mV")
 
     # blood conductivity sweep
     dz_fem = fem.artery_effect(cfg["sigmas"], [(10e-3, 10e-3)])[:, 0]
-    z_layer = layered_impedance(geo)
+    z_layer = layers.tetrapolar_impedance(10e-3, 10e-3)
     for s, d in zip(cfg["sigmas"], dz_fem):
         z_an, dz_an = _paper(geo, sigma_blood=s)
         rows.append(_row("sigma_blood", "sigma_blood_S_per_m", s, z_an, z_layer + d, dz_an, d))
@@ -96,7 +104,7 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
     dz_gap = fem.artery_effect([float(geo.sigma_blood)], [(g, g) for g in cfg["gaps"]])[0]
     for g, d in zip(cfg["gaps"], dz_gap):
         z_an, dz_an = _paper(geo, e1=g, e2=g)
-        rows.append(_row("gap", "gap_mm", g * 1e3, z_an, layered_impedance(geo, e1=g, e2=g) + d,
+        rows.append(_row("gap", "gap_mm", g * 1e3, z_an, layers.tetrapolar_impedance(g, g) + d,
                          dz_an, d))
     log(f"gap: {len(cfg['gaps'])} points")
 
@@ -108,7 +116,9 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0) -> tuple[li
         values.append(f.artery_effect([float(nominal.sigma_blood)], [(10e-3, 10e-3)])[0, 0])
         log(f"nominal at resolution {level}: {f.n_tets} tets, {f.ndofs} dofs, dZ = {values[-1]:.6f} ohm")
     z_an, dz_an = _paper(nominal)
-    z_layer = layered_impedance(nominal)
+    z_layer = layered_fem(nominal, cfg["grading"]).tetrapolar_impedance(10e-3, 10e-3)
+    meta["layered_z_error_nominal"] = float(abs(z_layer - layered_impedance(nominal))
+                                            / layered_impedance(nominal))
     rows.append(_row("nominal", "resolution", levels[-1], z_an, z_layer + values[-1], dz_an,
                      values[-1]))
     f1, f2, f3 = values
@@ -160,7 +170,7 @@ def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
 
     ds = xr.Dataset({k: ("row", np.array([r[k] for r in rows])) for k in CSV_COLUMNS},
                     attrs={**{k: str(v) for k, v in meta.items()},
-                           "z_fem": "exact layered impedance + FEM artery effect (P2)",
+                           "z_fem": "axisymmetric total-field FEM of the layers + 3-D FEM artery effect (P2)",
                            "package": "wrist-bioz"})
     write_atomically(paths["nc"], lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
 

@@ -1,0 +1,209 @@
+"""Current-driven electrodes: points and surface patches with the complete electrode model.
+
+A point electrode injects its current at one mesh vertex (a nodal load, for comparisons with
+the analytical model) and reads the potential there.  A patch electrode is a set of boundary
+facets with a contact impedance z_c (ohm m^2).  With z_c > 0 the complete electrode model
+(CEM) adds the electrode potential U_l as an unknown:
+
+    sigma d_n u = (U_l - u) / z_c  on the patch,   int_patch (U_l - u) / z_c = I_l,
+
+i.e. the system  [A + sum_l M_l / z_l,  -b_l / z_l;  -b_l^T / z_l,  |e_l| / z_l] [u; U] = [0; I]
+with M_l the patch mass matrix and b_l = M_l 1.  z_c = 0 is the shunt (perfect conductor)
+limit: the patch's degrees of freedom are merged into one, whose value is U_l and which
+carries I_l.  Several current patterns share one factorisation or preconditioner, and any
+(I+, I-, V+, V-) transfer impedance follows from the patterns' electrode potentials.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import BilinearForm, FacetBasis, asm
+
+from .assemble import TissueOperators
+from .solve import solve
+
+
+@BilinearForm
+def _mass(u, v, w):
+    return u * v
+
+
+class ElectrodeSystem:
+    """All electrodes of ``ops``' mesh (points and patches) for current-driven solves.
+
+    ``contact_impedance``: {patch name: z_c (ohm m^2)}, missing patches are perfect
+    conductors (z_c = 0)."""
+
+    def __init__(self, ops: TissueOperators, contact_impedance: dict | None = None):
+        tmesh = ops.tmesh
+        self.ops = ops
+        self.names = tuple(tmesh.electrodes) + tuple(tmesh.patches)
+        if not self.names:
+            raise ValueError("the mesh has no electrodes (neither points nor patches)")
+        contact = dict(contact_impedance or {})
+        unknown = set(contact) - set(tmesh.patches)
+        if unknown:
+            raise ValueError(f"contact_impedance given for {sorted(unknown)}, which are not "
+                             f"patch electrodes of this mesh {sorted(tmesh.patches)}")
+        for name, z in contact.items():
+            if not np.isfinite(z) or np.real(z) < 0:
+                raise ValueError(f"contact_impedance[{name!r}] = {z!r} ohm m^2: allowed range "
+                                 f">= 0 (0 = perfect conductor)")
+        self.contact = {name: complex(contact.get(name, 0.0)) for name in tmesh.patches}
+        self.vertex_dof = {name: self._vertex_dof(name) for name in tmesh.electrodes}
+        self.patch_dofs, self.patch_mass, self.patch_area = {}, {}, {}
+        for name in tmesh.patches:
+            facets = tmesh.patch(name)
+            self.patch_dofs[name] = np.unique(ops.basis.get_dofs(facets=facets).flatten())
+            self.patch_mass[name] = asm(_mass, FacetBasis(tmesh.mesh, ops.element,
+                                                          facets=facets)).tocsr()
+            self.patch_area[name] = float(self.patch_mass[name].sum())
+        self._layout()
+
+    def _vertex_dof(self, name: str) -> int:
+        mesh = self.ops.tmesh.mesh
+        pos = self.ops.tmesh.electrode(name)
+        dist = np.linalg.norm(mesh.p - pos[:, None], axis=0)
+        k = int(np.argmin(dist))
+        scale = np.ptp(mesh.p, axis=1).max()
+        if dist[k] > 1e-9 * scale:
+            raise ValueError(f"point electrode {name!r} at {pos} m is not a mesh vertex "
+                             f"(nearest vertex {dist[k]:.3g} m away)")
+        return int(self.ops.basis.nodal_dofs[0, k])
+
+    def _layout(self):
+        """Reduced unknowns: shunt patches merge their dofs into one; CEM patches add U_l."""
+        n = self.ops.ndofs
+        merged = np.full(n, -1)
+        for j, name in enumerate(self.shunts):
+            dofs = self.patch_dofs[name]
+            if np.any(merged[dofs] >= 0):
+                raise ValueError(f"patch {name!r} shares nodes with another perfect-conductor "
+                                 f"patch")
+            merged[dofs] = j
+        free = np.flatnonzero(merged < 0)
+        n_free = free.size
+        rows = np.concatenate([free, np.flatnonzero(merged >= 0)])
+        cols = np.concatenate([np.arange(n_free), n_free + merged[merged >= 0]])
+        self.n_field = n_free + len(self.shunts)
+        # u (full dofs) = P @ x[:n_field]
+        self.prolong = sp.csr_matrix((np.ones(n), (rows, cols)), shape=(n, self.n_field))
+        self.unknown_of = {}          # electrode name -> index of its potential in x
+        for j, name in enumerate(self.shunts):
+            self.unknown_of[name] = n_free + j
+        for j, name in enumerate(self.cem):
+            self.unknown_of[name] = self.n_field + j
+        for name, dof in self.vertex_dof.items():
+            col = self.prolong[dof].indices
+            self.unknown_of[name] = int(col[0])
+        self.size = self.n_field + len(self.cem)
+
+    @property
+    def shunts(self) -> tuple[str, ...]:
+        return tuple(n for n, z in self.contact.items() if z == 0)
+
+    @property
+    def cem(self) -> tuple[str, ...]:
+        return tuple(n for n, z in self.contact.items() if z != 0)
+
+    def matrix(self, gamma: dict, far_field_order: int):
+        """The reduced system matrix (CSR) for admittivities ``gamma``."""
+        a = self.ops.matrix(gamma, far_field_order)
+        is_complex = np.iscomplexobj(a.data) or any(z.imag != 0 for z in self.contact.values())
+        dtype = complex if is_complex else float
+        cast = (lambda z: z) if is_complex else (lambda z: z.real)
+        blocks_uu = a.astype(dtype)
+        coupling, diagonal = [], []
+        for name in self.cem:
+            inv_z = cast(1.0 / self.contact[name])
+            blocks_uu = blocks_uu + inv_z * self.patch_mass[name]
+            coupling.append(-inv_z * np.asarray(self.patch_mass[name].sum(axis=1)).ravel())
+            diagonal.append(inv_z * self.patch_area[name])
+        reduced = (self.prolong.T @ blocks_uu @ self.prolong).tocsr()
+        if not self.cem:
+            return reduced
+        c = self.prolong.T @ sp.csr_matrix(np.column_stack(coupling))
+        return sp.bmat([[reduced, c], [c.T, sp.diags(np.array(diagonal))]]).tocsr()
+
+    def _ground(self, a, b, drives):
+        """Without a truncation boundary the potential is defined up to a constant: fix one
+        unknown that belongs to no electrode (the currents must then sum to zero)."""
+        if self.ops.robin:
+            return a, b
+        for d in drives:
+            if abs(sum(d.values())) > 1e-12 * max(abs(c) for c in d.values()):
+                raise ValueError("a closed mesh (no truncation boundary) needs current "
+                                 "patterns that sum to zero")
+        used = set(self.unknown_of.values())
+        pin = next(i for i in range(self.size) if i not in used)
+        keep = np.ones(self.size)
+        keep[pin] = 0.0
+        mask = sp.diags(keep)
+        a = (mask @ a @ mask + sp.csr_matrix(([1.0], ([pin], [pin])), shape=a.shape)).tocsr()
+        b[pin] = 0
+        return a, b
+
+    def solve(self, gamma: dict, drives: list[dict], far_field_order: int | None = None,
+              tol: float = 1e-10, method: str = "auto") -> list["ElectrodeSolution"]:
+        """Fields of current patterns {electrode name: current (A)}, one system for all.
+
+        The far-field order defaults to 2 (dipole) when every pattern's net current is zero,
+        else 1 (monopole).  A contact impedance far below the tissue's (thickness /
+        conductivity) makes the system ill-conditioned for AMG: use the shunt (z_c = 0),
+        which is exact, or ``method="direct"``."""
+        for d in drives:
+            unknown = set(d) - set(self.names)
+            if unknown:
+                raise ValueError(f"electrode(s) {sorted(unknown)} are not on the mesh; it has "
+                                 f"{sorted(self.names)}")
+        if far_field_order is None:
+            far_field_order = 2 if all(abs(sum(d.values())) < 1e-15 for d in drives) else 1
+        a = self.matrix(gamma, far_field_order)
+        b = np.zeros((self.size, len(drives)), dtype=np.result_type(a.dtype, *[
+            np.asarray(list(d.values())).dtype for d in drives]))
+        for j, d in enumerate(drives):
+            for name, current in d.items():
+                b[self.unknown_of[name], j] += current
+        a, b = self._ground(a, b, drives)
+        x, info = solve(a, b, tol=tol, method=method)
+        self.info = info
+        return [ElectrodeSolution(self, d, x[:, j]) for j, d in enumerate(drives)]
+
+    def transfer_impedances(self, gamma: dict, configurations, far_field_order=None,
+                            tol: float = 1e-10, method: str = "auto") -> np.ndarray:
+        """Z = (U(V+) - U(V-)) / I for each (I+, I-, V+, V-) configuration (ohm), with unit
+        current from I+ to I-; configurations sharing a drive pair share its solve.  A
+        two-terminal configuration (V+, V- = I+, I-) needs patch electrodes: the potential
+        of a driven point electrode is infinite."""
+        configurations = [tuple(c) for c in configurations]
+        for c in configurations:
+            if len(c) != 4:
+                raise ValueError(f"configuration {c}: expected (I+, I-, V+, V-)")
+            driven_points = {c[0], c[1]} & {c[2], c[3]} & set(self.vertex_dof)
+            if driven_points:
+                raise ValueError(f"configuration {c}: point electrode(s) {sorted(driven_points)}"
+                                 f" both drive and sense; use patch electrodes")
+        pairs = list(dict.fromkeys((c[0], c[1]) for c in configurations))
+        solutions = self.solve(gamma, [{p: 1.0, m: -1.0} for p, m in pairs],
+                               far_field_order, tol, method)
+        by_pair = dict(zip(pairs, solutions))
+        return np.array([by_pair[(c[0], c[1])].electrode_potential(c[2])
+                         - by_pair[(c[0], c[1])].electrode_potential(c[3])
+                         for c in configurations])
+
+
+class ElectrodeSolution:
+    """One current pattern's solution: electrode potentials and the field u."""
+
+    def __init__(self, system: ElectrodeSystem, currents: dict, x: np.ndarray):
+        self.system, self.currents, self.x = system, currents, x
+
+    def electrode_potential(self, name: str):
+        if name not in self.system.unknown_of:
+            raise ValueError(f"no electrode {name!r}; have {sorted(self.system.names)}")
+        return self.x[self.system.unknown_of[name]]
+
+    @property
+    def u(self) -> np.ndarray:
+        """The potential at every dof of the operators' basis (V)."""
+        return self.system.prolong @ self.x[:self.system.n_field]
