@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-DIRECT_BELOW = 40_000
+DIRECT_BELOW = 15_000     # SuperLU fill-in grows fast on 3-D meshes
 
 
 class SolverError(RuntimeError):
