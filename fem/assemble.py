@@ -8,6 +8,7 @@ the condition d_n u + k (r_hat . n) / r u = 0 is exact for a monopole (k = 1) or
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, FacetBasis, asm
 from skfem.helpers import dot, grad
 
@@ -55,6 +56,18 @@ class TissueOperators:
             if facets.size:
                 self.robin[name] = asm(robin, FacetBasis(tmesh.mesh, self.element,
                                                          facets=facets))
+
+    def coarse_space(self):
+        """P1 -> P2 prolongation (ndofs, n_vertices) for the p-multigrid preconditioner
+        (None for P1): vertex values, and edge midpoints the mean of their two ends."""
+        if self.order == 1:
+            return None
+        mesh, basis = self.tmesh.mesh, self.basis
+        nv, edges = mesh.nvertices, mesh.edges
+        rows = np.concatenate([basis.nodal_dofs[0], basis.edge_dofs[0], basis.edge_dofs[0]])
+        cols = np.concatenate([np.arange(nv), edges[0], edges[1]])
+        vals = np.concatenate([np.ones(nv), np.full(2 * edges.shape[1], 0.5)])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.ndofs, nv))
 
     @property
     def ndofs(self) -> int:

@@ -98,6 +98,16 @@ class ElectrodeSystem:
             self.unknown_of[name] = int(col[0])
         self.size = self.n_field + len(self.cem)
 
+    def coarse_space(self):
+        """The operators' P1 coarse space carried over to the reduced unknowns: merged
+        (shunt) unknowns take the mean over their patch, CEM potentials stay as they are."""
+        p = self.ops.coarse_space()
+        if p is None:
+            return None
+        counts = np.asarray(self.prolong.sum(axis=0)).ravel()
+        field = sp.diags(1 / counts) @ self.prolong.T @ p
+        return sp.block_diag([field, sp.eye(len(self.cem))]).tocsr() if self.cem else field.tocsr()
+
     @property
     def shunts(self) -> tuple[str, ...]:
         return tuple(n for n, z in self.contact.items() if z == 0)
@@ -165,7 +175,7 @@ class ElectrodeSystem:
             for name, current in d.items():
                 b[self.unknown_of[name], j] += current
         a, b = self._ground(a, b, drives)
-        x, info = solve(a, b, tol=tol, method=method)
+        x, info = solve(a, b, tol=tol, method=method, coarse_space=self.coarse_space())
         self.info = info
         return [ElectrodeSolution(self, d, x[:, j]) for j, d in enumerate(drives)]
 

@@ -104,7 +104,7 @@ class PointSourceSolver:
             far_field_order = 2 if all(abs(sum(d.values())) < 1e-15 for d in drives) else 1
         a = self.ops.matrix(gamma, far_field_order)
         b = np.column_stack([self.rhs(gamma, d, far_field_order) for d in drives])
-        w, info = solve(a, b, tol=tol)
+        w, info = solve(a, b, tol=tol, coarse_space=self.ops.coarse_space())
         return [PointSourceField(self, gamma, d, w[:, j]) for j, d in enumerate(drives)], info
 
 

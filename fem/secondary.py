@@ -50,7 +50,7 @@ class SecondaryFieldSolver:
             return [np.zeros(self.ops.ndofs) for _ in loads], {"method": "none"}
         a = self.ops.matrix(gamma, far_field_order)
         b = -contrast * np.column_stack(loads)
-        w, info = solve(a, b, tol=tol)
+        w, info = solve(a, b, tol=tol, coarse_space=self.ops.coarse_space())
         return [w[:, j] for j in range(len(loads))], info
 
     def sweep(self, gamma: dict, load: np.ndarray, anomaly_values, far_field_order: int = 2,
@@ -64,7 +64,8 @@ class SecondaryFieldSolver:
         a0 = self.ops.matrix(g, far_field_order) - values[0] * a1
         b_bg = float(np.real(gamma[self.background])) if np.isreal(gamma[self.background]) \
             else gamma[self.background]
-        w, info = affine_sweep(a0, a1, b_bg * load, -load, values, tol=tol)
+        w, info = affine_sweep(a0, a1, b_bg * load, -load, values, tol=tol,
+                               coarse_space=self.ops.coarse_space())
         return [w[:, i] for i in range(values.size)], info
 
     def values(self, w: np.ndarray, points) -> np.ndarray:

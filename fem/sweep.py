@@ -18,7 +18,7 @@ from .solve import LinearSolver, SolverError
 
 
 def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto",
-                 max_full_solves: int | None = None):
+                 max_full_solves: int | None = None, coarse_space=None):
     """Solutions x(c) (n, len(values)) of (a0 + c a1) x = b0 + c b1 and an info dict
     (number of full solves, residuals).  b0, b1: (n,) arrays."""
     values = np.asarray(values)
@@ -50,7 +50,8 @@ def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto
             raise SolverError(f"parameter sweep: residual {residual[worst]:.2e} above "
                               f"{tol:.1e} after {len(full)} full solves")
         a = (a0 + values[worst] * a1).tocsr()
-        solver = LinearSolver(a, method, 1e-2 * tol, preconditioner_from=first)
+        solver = LinearSolver(a, method, 1e-2 * tol, preconditioner_from=first,
+                              coarse_space=coarse_space)
         if solver.method == "amg" and first is None:
             first = solver
         guess = x[:, worst] if basis.shape[1] else None
