@@ -81,7 +81,7 @@ def solve_job(path: str, order: int) -> dict:
             "iterations": system.info["iterations"], "method": system.info["method"]}
 
 
-def sweep_job(path: str, order: int) -> dict:
+def sweep_job(path: str, order: int, tol: float) -> dict:
     """One solve vs 25 blood conductivities, each from the mesh (assembly included)."""
     from fem.assemble import TissueOperators
     from fem.electrodes import ElectrodeSystem
@@ -102,7 +102,8 @@ def sweep_job(path: str, order: int) -> dict:
     a0 = system.matrix(gamma, 2) - sigmas[0] * a1
     b = np.zeros(system.size)
     b[system.unknown_of["I+"]], b[system.unknown_of["I-"]] = 1.0, -1.0
-    x, info = affine_sweep(a0, a1, b, np.zeros_like(b), sigmas, tol=1e-8)
+    x, info = affine_sweep(a0, a1, b, np.zeros_like(b), sigmas, tol=tol,
+                           coarse_space=system.coarse_space())
     z = x[system.unknown_of["V+"]] - x[system.unknown_of["V-"]]
     sweep = time.perf_counter() - t0
     i07 = int(np.argmin(abs(sigmas - 0.7)))
@@ -128,16 +129,19 @@ def main(argv=None):
     ap.add_argument("--orders", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--max-p2-tets", type=int, default=400_000)
     ap.add_argument("--sweep-resolution", type=float, default=2.0)
+    ap.add_argument("--sweep-tols", type=float, nargs="+", default=[1e-6, 1e-8])
     ap.add_argument("--peer-python", default=sys.executable)
+    ap.add_argument("--sweep-only", action="store_true", help="skip the size study")
     ap.add_argument("--job", nargs="+", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.job:
         kind, *rest = a.job
         result = {"mesh": lambda: mesh_job(float(rest[0]), rest[1]),
                   "solve": lambda: solve_job(rest[0], int(rest[1])),
-                  "sweep": lambda: sweep_job(rest[0], int(rest[1])),
+                  "sweep": lambda: sweep_job(rest[0], int(rest[1]), float(rest[2])),
                   "peer": lambda: __import__("peer_ngsolve").run(rest[0], int(rest[1]),
-                                                                 json.loads(rest[2]))}[kind]()
+                                                                 json.loads(rest[2]),
+                                                                 rest[3])}[kind]()
         print(json.dumps(result, default=lambda o: o.item()))
         return
     print(f"machine: {os.cpu_count()} cores; problem: nominal slab, point electrodes, "
@@ -150,7 +154,7 @@ def main(argv=None):
             meshes[r] = (path, m["tets"])
             print(f"mesh resolution {r}: {m['tets']:,} tets, meshing {m['mesh_s']:.1f} s, "
                   f"peak {m['mesh_peak_mb']:.0f} MB", flush=True)
-            for order in a.orders:
+            for order in ([] if a.sweep_only else a.orders):
                 if order == 2 and m["tets"] > a.max_p2_tets:
                     continue
                 s = _child(["--job", "solve", path, str(order)])
@@ -161,18 +165,20 @@ def main(argv=None):
                 peer = subprocess.run([a.peer_python, "-c", "import ngsolve"],
                                       capture_output=True).returncode == 0
                 if peer:
-                    q = _child(["--job", "peer", path, str(order), json.dumps(gamma_of())],
-                               python=a.peer_python)
-                    print(f"  NGSolve P{order}: assembly {q['assembly_s']:.1f} s, solve "
+                    runs = [_child(["--job", "peer", path, str(order), json.dumps(gamma_of()),
+                                    pre], python=a.peer_python)
+                            for pre in (("h1amg", "bddc") if order == 2 else ("h1amg",))]
+                    q = min(runs, key=lambda r: r["total_s"])
+                    print(f"  NGSolve P{order} ({q['preconditioner']}): assembly {q['assembly_s']:.1f} s, solve "
                           f"{q['solve_s']:.1f} s, total {q['total_s']:.1f} s, peak "
                           f"{q['peak_mb']:.0f} MB, Z = {q['z']:.4f} ohm (|dZ|/Z "
                           f"{abs(q['z'] - s['z']) / abs(s['z']):.1e}); time ratio ours/peer "
                           f"{s['total_s'] / q['total_s']:.2f}", flush=True)
         if a.sweep_resolution in meshes:
             path, tets = meshes[a.sweep_resolution]
-            for order in a.orders:
-                w = _child(["--job", "sweep", path, str(order)])
-                print(f"sweep, {tets:,} tets P{order} ({w['dofs']:,} dofs): one conductivity "
+            for order, tol in ((o, t) for o in a.orders for t in a.sweep_tols):
+                w = _child(["--job", "sweep", path, str(order), str(tol)])
+                print(f"sweep (residual {tol:g}), {tets:,} tets P{order} ({w['dofs']:,} dofs): one conductivity "
                       f"{w['single_s']:.1f} s, 25 conductivities {w['sweep_s']:.1f} s, ratio "
                       f"{w['ratio']:.2f} ({w['full_solves']} full solves); Z at 0.7 S/m vs a "
                       f"full solve {w['z_sweep_vs_direct']:.1e}; Z(1.1) - Z(0.3) = "

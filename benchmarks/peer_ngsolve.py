@@ -1,6 +1,7 @@
 """The fem_speed problem in NGSolve (the peer solver): same mesh, same Lagrange elements,
-same far-field Robin condition, point currents at the same vertices, CG with NGSolve's
-algebraic multigrid ("h1amg") at the same tolerance.  Needs only numpy and ngsolve, so it
+same far-field Robin condition, point currents at the same vertices, CG at the same
+tolerance with NGSolve's algebraic multigrid ("h1amg") or, for P2, its BDDC preconditioner
+with an h1amg coarse solver (fem_speed.py reports the faster of the two).  Needs only numpy and ngsolve, so it
 runs in any interpreter that has them (fem_speed.py --peer-python)."""
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ def _boundary_faces(tets: np.ndarray):
     return faces[keep], owner[keep]
 
 
-def run(path: str, order: int, gamma: dict) -> dict:
+def run(path: str, order: int, gamma: dict, preconditioner: str = "h1amg") -> dict:
     import ngsolve as ngs
     from netgen.meshing import FaceDescriptor, Mesh as NGMesh
 
@@ -62,7 +63,8 @@ def run(path: str, order: int, gamma: dict) -> dict:
     a += sigma * ngs.grad(u) * ngs.grad(v) * ngs.dx
     for name, _ in groups[1:]:
         a += gamma[name[6:]] * robin * u * v * ngs.ds(name)
-    pre = ngs.Preconditioner(a, "h1amg")
+    pre = (ngs.Preconditioner(a, "bddc", coarsetype="h1amg") if preconditioner == "bddc"
+           else ngs.Preconditioner(a, preconditioner))
     a.Assemble()
     t2 = time.perf_counter()
 
@@ -79,7 +81,7 @@ def run(path: str, order: int, gamma: dict) -> dict:
         gfu.vec.data = inverse * f
         values.append(gfu.vec[vertex[sp]] - gfu.vec[vertex[sm]])
     t3 = time.perf_counter()
-    return {"dofs": fes.ndof, "mesh_import_s": t1 - t0, "assembly_s": t2 - t1,
+    return {"dofs": fes.ndof, "preconditioner": preconditioner, "mesh_import_s": t1 - t0, "assembly_s": t2 - t1,
             "solve_s": t3 - t2, "total_s": t3 - t1, "z": float(values[0]),
             "reciprocity": float(abs(values[0] - values[1]) / abs(values[0])),
             "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
