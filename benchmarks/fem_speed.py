@@ -90,7 +90,7 @@ def sweep_job(path: str, order: int, tol: float) -> dict:
     t0 = time.perf_counter()
     ops = TissueOperators(tmesh, order=order)
     system = ElectrodeSystem(ops)
-    z_single = system.transfer_impedances(gamma_of(0.7), CONFIGS[:1], tol=1e-8)[0]
+    system.transfer_impedances(gamma_of(0.7), CONFIGS[:1], tol=1e-8)
     single = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -111,7 +111,6 @@ def sweep_job(path: str, order: int, tol: float) -> dict:
     return {"order": order, "dofs": ops.ndofs, "single_s": single, "sweep_s": sweep,
             "ratio": sweep / single, "full_solves": info["full_solves"],
             "z_sweep_vs_direct": float(abs(z[i07] - z_07) / abs(z_07)),
-            "z_single_check": float(abs(z_single - z_07) / abs(z_07)),
             "dz_over_sweep_ohm": float(z[-1] - z[0])}
 
 

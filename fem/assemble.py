@@ -62,12 +62,15 @@ class TissueOperators:
         (None for P1): vertex values, and edge midpoints the mean of their two ends."""
         if self.order == 1:
             return None
+        if getattr(self, "_coarse", None) is not None:
+            return self._coarse
         mesh, basis = self.tmesh.mesh, self.basis
         nv, edges = mesh.nvertices, mesh.edges
         rows = np.concatenate([basis.nodal_dofs[0], basis.edge_dofs[0], basis.edge_dofs[0]])
         cols = np.concatenate([np.arange(nv), edges[0], edges[1]])
         vals = np.concatenate([np.ones(nv), np.full(2 * edges.shape[1], 0.5)])
-        return sp.csr_matrix((vals, (rows, cols)), shape=(self.ndofs, nv))
+        self._coarse = sp.csr_matrix((vals, (rows, cols)), shape=(self.ndofs, nv))
+        return self._coarse
 
     @property
     def ndofs(self) -> int:

@@ -21,8 +21,7 @@ OUTER = "outer"
 
 def _names_from_file(mesh, dim: int) -> dict[int, str]:
     """gmsh physical names of dimension ``dim``: {tag: name} (empty for other formats)."""
-    return {int(tag): name for name, (tag, d) in
-            ((n, tuple(v[:2])) for n, v in mesh.field_data.items()) if int(d) == dim}
+    return {int(v[0]): name for name, v in mesh.field_data.items() if int(v[1]) == dim}
 
 
 def _cell_tags(mesh, cell_type: str, tag_key: str | None) -> tuple[np.ndarray, np.ndarray]:
@@ -95,8 +94,6 @@ def read_mesh(source, tissues: dict[int, str] | None = None,
     remap = np.full(points.shape[0], -1, np.int64)
     remap[used] = np.arange(used.size)
     tmesh = MeshTet(points[used].T.copy(), remap[tets].T.copy())
-    if np.any(tmesh.t.shape[1] != tets.shape[0]):
-        raise ValueError("tetrahedra were lost reading the mesh")
 
     tris, tri_tags = _cell_tags(mesh, "triangle", tag_key)
     surfaces = dict(surfaces) if surfaces is not None else _names_from_file(mesh, 2)

@@ -62,9 +62,8 @@ class SecondaryFieldSolver:
         g[self.anomaly] = values[0]
         a1 = self.ops.tissue_matrix(self.anomaly, far_field_order)
         a0 = self.ops.matrix(g, far_field_order) - values[0] * a1
-        b_bg = float(np.real(gamma[self.background])) if np.isreal(gamma[self.background]) \
-            else gamma[self.background]
-        w, info = affine_sweep(a0, a1, b_bg * load, -load, values, tol=tol,
+        # load -(c - gamma_background) f = gamma_background f + c (-f)
+        w, info = affine_sweep(a0, a1, gamma[self.background] * load, -load, values, tol=tol,
                                coarse_space=self.ops.coarse_space())
         return [w[:, i] for i in range(values.size)], info
 

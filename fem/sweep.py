@@ -29,7 +29,7 @@ def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto
     n = a0.shape[0]
     limit = max_full_solves or values.size
     basis = np.zeros((n, 0), dtype=dtype)
-    a0v = a1v = basis
+    a0v, a1v = basis.copy(), basis.copy()   # a0 @ basis, a1 @ basis
     first: LinearSolver | None = None
     x = np.zeros((n, values.size), dtype=dtype)
     residual = np.full(values.size, np.inf)
@@ -63,10 +63,10 @@ def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto
             v = v - basis @ (basis.conj().T @ v)
         norm = np.linalg.norm(v)
         if norm <= 1e-14 * np.linalg.norm(sol):
-            x[:, worst] = sol
-            residual[worst] = 0.0
-            continue
+            # already in the span: the reduced system, not the basis, misses the tolerance
+            raise SolverError(f"parameter sweep: the reduced system at {values[worst]!r} "
+                              f"misses the tolerance {tol:.1e} with an exact basis")
         basis = np.column_stack([basis, v / norm])
-        a0v = np.column_stack([a0v, a0 @ basis[:, -1]]) if a0v.size else (a0 @ basis)
-        a1v = np.column_stack([a1v, a1 @ basis[:, -1]]) if a1v.size else (a1 @ basis)
+        a0v = np.column_stack([a0v, a0 @ basis[:, -1]])
+        a1v = np.column_stack([a1v, a1 @ basis[:, -1]])
     return x, {"full_solves": len(full), "solved_at": full, "residual": residual.tolist()}
