@@ -1,0 +1,107 @@
+"""Forward model: blood-pressure beat -> radial radius(t), sigma_blood(t) -> impedance(t).
+
+The hemodynamics (`analytic.hemodynamics`) turn a pressure beat (brachial or radial, any
+sampling, Pa) into the segment-averaged radial radius and blood conductivity over the beat;
+a BioZ model turns those into the tetrapolar impedance.  The BioZ model is pluggable: any
+callable ``(radius_array, sigma_blood_array) -> complex Z array`` (m, S/m -> ohm, same
+shape) satisfies `BioZModel`; the default is the paper's three-layer analytical model
+through its fast time-series path `analytic.timeseries.ArterySeries`.
+
+Beats are vectorised: pass an (n_beats, n_samples) array.  Everything that does not depend
+on the beat (tree, transfer functions on the batch's harmonics, the BioZ interpolant) is
+computed once per call or once per model.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .hemodynamics.parameters import HemodynamicParameters
+from .hemodynamics.pulse import PulseResult, RadialPulseModel
+from .parameters import LayeredWrist
+from .timeseries import ArterySeries
+
+
+@runtime_checkable
+class BioZModel(Protocol):
+    """Anything that maps artery radius (m) and blood conductivity (S/m) arrays of one shape
+    to the complex tetrapolar impedance (ohm, exp(+i w t) convention) of that shape."""
+
+    def __call__(self, radius: np.ndarray, sigma_blood: np.ndarray) -> np.ndarray: ...
+
+
+class AnalyticBioZ:
+    """The three-layer analytical wrist model (Supp. Disc. 5) for one geometry, fast path."""
+
+    def __init__(self, wrist: LayeredWrist | None = None, tolerance: float = 1e-9):
+        self.wrist = wrist or LayeredWrist.nominal()
+        self.series = ArterySeries(self.wrist, tolerance)
+
+    def __call__(self, radius, sigma_blood):
+        return np.asarray(self.series.impedance(radius, sigma_blood), dtype=complex)
+
+
+@dataclass
+class ForwardResult:
+    """Per beat (time on the last axis): impedance Z (ohm, complex), resistance = Re Z,
+    radius (m), sigma_blood (S/m) and the hemodynamic outputs (`PulseResult`)."""
+
+    impedance: np.ndarray
+    resistance: np.ndarray
+    radius: np.ndarray
+    sigma_blood: np.ndarray
+    hemodynamics: PulseResult
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.hemodynamics.t
+
+
+class ForwardModel:
+    """BP beat -> resistance(t) through the hemodynamics and a BioZ model.
+
+    ``tree``: ``"single"`` (radial artery alone, pressure given at its origin, no-reflection
+    outlet: the paper's dataset set-up) or ``"arm"`` (brachial inlet, arm tree with
+    structured-tree outlets).  ``inlet``/``outlet`` override the choice (see
+    `RadialPulseModel`).  ``bioz``: a `BioZModel`; default `AnalyticBioZ(wrist)`.
+    """
+
+    def __init__(self, hemodynamics: HemodynamicParameters | None = None,
+                 wrist: LayeredWrist | None = None, tree: str = "single",
+                 bioz: BioZModel | None = None, inlet: str | None = None,
+                 outlet: str | None = None, **pulse_options):
+        if tree not in ("single", "arm"):
+            raise ValueError(f"tree = {tree!r} is not one of 'single', 'arm'")
+        inlet = inlet or ("radial" if tree == "single" else "brachial")
+        outlet = outlet or ("none" if tree == "single" else "structured")
+        self.pulse = RadialPulseModel(hemodynamics, inlet, outlet, **pulse_options)
+        if bioz is None:
+            bioz = AnalyticBioZ(wrist)
+        elif wrist is not None:
+            raise ValueError("give either wrist (for the default analytical BioZ) or bioz")
+        if not callable(bioz):
+            raise ValueError(f"bioz must be callable (radius, sigma_blood) -> Z, got {bioz!r}")
+        self.bioz = bioz
+
+    def __call__(self, pressure, fs=None, period=None, fields: bool = False,
+                 **options) -> ForwardResult:
+        """Run beats ``pressure`` (Pa; (n_samples,) or (n_beats, n_samples)); ``fs`` (Hz) or
+        ``period`` (s), scalar or per beat; ``fields`` also returns velocity profiles;
+        other options go to `RadialPulseModel.run`."""
+        h = self.pulse.run(pressure, fs=fs, period=period, fields=fields, conductivity=True,
+                           **options)
+        z = np.asarray(self.bioz(h.radius, h.sigma_blood))
+        if z.shape != h.radius.shape:
+            raise ValueError(f"bioz returned shape {z.shape}, expected {h.radius.shape}")
+        return ForwardResult(impedance=z, resistance=z.real, radius=h.radius,
+                             sigma_blood=h.sigma_blood, hemodynamics=h)
+
+
+def forward(pressure, fs=None, period=None, hemodynamics: HemodynamicParameters | None = None,
+            wrist: LayeredWrist | None = None, tree: str = "single",
+            bioz: BioZModel | None = None, **options) -> ForwardResult:
+    """One call: ``ForwardModel(hemodynamics, wrist, tree, bioz)(pressure, fs, period)``."""
+    return ForwardModel(hemodynamics, wrist, tree, bioz)(pressure, fs=fs, period=period,
+                                                         **options)

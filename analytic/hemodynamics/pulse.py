@@ -1,0 +1,288 @@
+"""Pressure beat at the inlet -> radial-artery radius, velocity fields, shear and blood
+conductivity over time, vectorised over beats.
+
+A beat p(t) (Pa, one period, any number of samples) is decomposed by FFT into its mean B0
+and harmonics B_n at w_n = n 2 pi / T.  The pulsatile solution is linear in B_n: each output
+is B_n times a transfer function H(w_n, B0) of the tree (the dependence on B0 enters through
+the pressure-inflated radii).  `RadialPulseModel` tabulates H once per batch (on the exact
+harmonics when they are few, otherwise on a uniform frequency grid with 4-point Lagrange
+interpolation, and on Chebyshev points in B0), so a beat costs an interpolation, a few
+products and inverse FFTs.  The steady part is Poiseuille flow with the vessel's mean wall
+shear stress.
+
+Geometry along the radial artery: z is the distance from the radial origin; the segment of
+interest (under the watch) is [L_r - L, L_r]; fields are reported at ``location`` (default
+its centre).  Shear for the conductivity (eq. 20) is sampled on Gauss nodes of that segment.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .conductivity import blood_conductivity_fast, cross_section_rule
+from .parameters import HemodynamicParameters
+from .tree import Fluid, StructuredTree, arm_tree, radial_segment, solve_tree
+from .tube import inflated_radius, poiseuille_pressure_gradient
+
+_EXACT_MAX = 512        # at most this many distinct harmonic frequencies: no interpolation
+_B0_DEGREE = 6          # Chebyshev degree in the mean pressure when beats differ in B0
+
+
+@numba.njit(parallel=True, cache=True)
+def _gather_kernel(table, idx, wts, cheb, out):
+    """out[b,n,o] = sum_k cheb[b,k] sum_j wts[b,n,j] table[k, idx[b,n]+j, o]."""
+    nb, nh, ntap = wts.shape
+    nk = cheb.shape[1]
+    no = table.shape[2]
+    for b in numba.prange(nb):
+        for n in range(nh):
+            i0 = idx[b, n]
+            for o in range(no):
+                acc = 0j
+                for k in range(nk):
+                    s = 0j
+                    for j in range(ntap):
+                        s += wts[b, n, j] * table[k, i0 + j, o]
+                    acc += cheb[b, k] * s
+                out[b, n, o] = acc
+
+
+@dataclass
+class PulseResult:
+    """Outputs for a batch of beats (time along the last axis, SI units).
+
+    radius (n_beats, n_t): segment-averaged radial radius (m); pressure (n_beats, n_t): at
+    ``location`` (Pa); wall_shear_stress (n_beats, n_t): -mu du_z/dr at the wall (Pa);
+    axial_velocity, radial_velocity (n_beats, n_r, n_t) at radii ``r`` (m, per beat:
+    ``r_over_a`` times the mean radius) (m/s); shear (n_beats, n_radial, n_axial, n_t) on the
+    conductivity nodes (Pa); sigma_blood (n_beats, n_t) (S/m) when computed; mean_radius
+    (n_beats,) (m); t (n_beats, n_t) (s)."""
+
+    t: np.ndarray
+    radius: np.ndarray
+    mean_radius: np.ndarray
+    pressure: np.ndarray
+    wall_shear_stress: np.ndarray
+    r_over_a: np.ndarray
+    axial_velocity: np.ndarray | None
+    radial_velocity: np.ndarray | None
+    shear: np.ndarray | None
+    sigma_blood: np.ndarray | None
+
+
+class RadialPulseModel:
+    """Hemodynamics of the radial artery at the wrist for one parameter set.
+
+    ``inlet``: where the given pressure is: ``"radial"`` (origin of the radial artery) or
+    ``"brachial"`` (inlet of the arm tree of Methods).  ``outlet``: ``"none"`` (no
+    reflection, the paper's dataset set-up) or ``"structured"`` (structured-tree outlets).
+    ``location``: distance (m) from the radial origin where fields are reported (default:
+    centre of the segment of interest).  ``n_radial``, ``n_axial``: Gauss nodes of eq. 20.
+    ``r_over_a``: radii (fractions of the mean radius) of the velocity-field output.
+    """
+
+    def __init__(self, params: HemodynamicParameters | None = None, inlet: str = "radial",
+                 outlet: str = "none", location: float | None = None, n_radial: int = 16,
+                 n_axial: int = 4, r_over_a=None):
+        self.params = p = params or HemodynamicParameters()
+        if inlet not in ("radial", "brachial"):
+            raise ValueError(f"inlet = {inlet!r} is not one of 'radial', 'brachial'")
+        if outlet not in ("none", "structured"):
+            raise ValueError(f"outlet = {outlet!r} is not one of 'none', 'structured'")
+        self.inlet, self.outlet = inlet, outlet
+        self.root = arm_tree(p, outlet) if inlet == "brachial" else radial_segment(p, outlet)
+        self.fluid = Fluid.of(p)
+        self.structured = StructuredTree.of(p)
+        z0 = p.radial_length - p.segment_length
+        self.location = z0 + 0.5 * p.segment_length if location is None else float(location)
+        if not 0.0 <= self.location <= p.radial_length:
+            raise ValueError(f"location = {self.location:g} m is outside the allowed range "
+                             f"[0, {p.radial_length:g}] m (along the radial artery)")
+        self.xr, self.wr, xz, self.wz = cross_section_rule(n_radial, n_axial)
+        self.z_nodes = z0 + xz * p.segment_length
+        self.r_over_a = (np.linspace(0.0, 1.0, 11) if r_over_a is None
+                         else np.asarray(r_over_a, float))
+        if self.r_over_a.ndim != 1 or np.any((self.r_over_a < 0) | (self.r_over_a > 1)):
+            raise ValueError("r_over_a must be a 1-D array of values in [0, 1]")
+        self._st_cache: dict = {}
+
+    # -- mean (n = 0) state -------------------------------------------------------------
+    def radial_mean_inlet_pressure(self, mean_pressure):
+        """Mean pressure (Pa) at the radial origin for inlet mean pressure B0 (Pa)."""
+        b0 = np.asarray(mean_pressure, float)
+        if self.inlet == "radial":
+            return b0
+        p = self.params
+        a_b = inflated_radius(p.brachial_radius, b0, p.reference_mean_pressure,
+                              p.brachial_wall_thickness_ratio, p.brachial_young_modulus,
+                              p.poisson_ratio)
+        return b0 + poiseuille_pressure_gradient(p.brachial_wall_shear_stress, a_b) * \
+            p.brachial_length
+
+    def mean_radius(self, mean_pressure):
+        """Radial radius (m) inflated by its mean inlet pressure (Supp. Disc. 4.3)."""
+        p = self.params
+        return inflated_radius(p.radial_radius, self.radial_mean_inlet_pressure(mean_pressure),
+                               p.reference_mean_pressure, p.wall_thickness_ratio,
+                               p.young_modulus, p.poisson_ratio)
+
+    # -- transfer functions ------------------------------------------------------------
+    @property
+    def n_outputs(self) -> int:
+        return 3 + self.xr.size + self.wz.size + 2 * self.r_over_a.size
+
+    def transfer(self, w, mean_pressure: float) -> np.ndarray:
+        """Transfer functions per unit inlet pressure harmonic, shape (n_w, n_outputs):
+        [segment-mean eta, pressure at location, wall shear at location, tau(r_k) (n_radial),
+        (B_f - B_b)(z_j) (n_axial), u_z(r_m) at location, u_r(r_m) at location]."""
+        p = self.params
+        w = np.atleast_1d(np.asarray(w, float))
+        tree = solve_tree(self.root, w, self.fluid, self.structured, float(mean_pressure),
+                          p.reference_mean_pressure, self._st_cache)
+        v = tree.find("radial")
+        m, a = v.modes, v.radius
+        fz, bz = v.amplitudes(self.z_nodes)                     # (n_axial, n_w)
+        fl, bl = v.amplitudes(self.location)                    # (n_w,)
+        eta = m.radial_displacement * np.einsum("j,jw->w", self.wz, fz + bz)
+        cols = [eta, fl + bl, m.wall_shear_stress * (fl - bl)]
+        cols += list(m.shear_stress(self.xr * a))               # tau(r_k), per unit B_f - B_b
+        cols += list(fz - bz)
+        cols += list(m.axial_velocity(self.r_over_a * a) * (fl - bl))
+        cols += list(m.radial_velocity(self.r_over_a * a) * (fl + bl))
+        return np.stack(cols, axis=-1)
+
+    def _interpolate(self, w: np.ndarray, b0: np.ndarray) -> np.ndarray:
+        """H(w[b, n], B0[b]) for all beats: (n_beats, n_h, n_outputs)."""
+        nb, nh = w.shape
+        lo, hi = float(b0.min()), float(b0.max())
+        if hi - lo <= 1e-9 * max(1.0, abs(hi)):
+            nodes, deg = np.array([0.5 * (lo + hi)]), 0
+        else:
+            deg = _B0_DEGREE
+            nodes = 0.5 * (hi + lo) + 0.5 * (hi - lo) * np.cos(
+                np.pi * (np.arange(deg + 1) + 0.5) / (deg + 1))
+        uniq, inverse = np.unique(w, return_inverse=True)
+        if uniq.size <= _EXACT_MAX:
+            grid, idx = uniq, inverse.reshape(nb, nh)
+            wts = np.ones((nb, nh, 1))
+        else:
+            # uniform grid, 4-point Lagrange interpolation (error ~ (dw K'l)^4)
+            wmin, wmax = float(uniq[0]), float(uniq[-1])
+            dw = min(float(w[:, 0].min()) / 8.0, (wmax - wmin) / 16.0)
+            ng = int(np.ceil((wmax - wmin) / dw)) + 4
+            grid = wmin - dw + dw * np.arange(ng)
+            x = (w - grid[0]) / dw
+            i0 = np.clip(np.floor(x).astype(np.int64) - 1, 0, ng - 4)
+            t = x - i0                                          # in [1, 2) inside
+            wts = np.stack([-(t - 1) * (t - 2) * (t - 3) / 6, t * (t - 2) * (t - 3) / 2,
+                            -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6], axis=-1)
+            idx = i0
+        grid_ok = grid > 0
+        tables = np.empty((nodes.size, grid.size, self.n_outputs), complex)
+        for k, b in enumerate(nodes):
+            tables[k][grid_ok] = self.transfer(grid[grid_ok], b)
+            tables[k][~grid_ok] = 0.0
+        if deg:
+            # Chebyshev coefficients along B0 (discrete orthogonality on first-kind points)
+            tv = np.polynomial.chebyshev.chebvander(
+                np.cos(np.pi * (np.arange(deg + 1) + 0.5) / (deg + 1)), deg)
+            coef = (2.0 / (deg + 1)) * np.einsum("kd,kwo->dwo", tv, tables)
+            coef[0] *= 0.5
+            cheb = np.polynomial.chebyshev.chebvander((2 * b0 - (hi + lo)) / (hi - lo), deg)
+        else:
+            coef, cheb = tables, np.ones((nb, 1))
+        out = np.empty((nb, nh, self.n_outputs), complex)
+        _gather_kernel(np.ascontiguousarray(coef), np.ascontiguousarray(idx, dtype=np.int64),
+                       np.ascontiguousarray(wts, dtype=float),
+                       np.ascontiguousarray(cheb, dtype=float), out)
+        return out
+
+    # -- beats ----------------------------------------------------------------------------
+    def run(self, pressure, fs=None, period=None, n_harmonics: int | None = 50,
+            fields: bool = True, conductivity: bool = True, orientation: bool = True,
+            deformation: bool = True) -> PulseResult:
+        """Outputs for beats ``pressure`` (Pa), shape (n_samples,) or (n_beats, n_samples),
+        each one period sampled uniformly from its start.  Give the sampling rate ``fs``
+        (Hz, scalar or per beat) or the ``period`` (s, scalar or per beat).  Harmonics above
+        ``n_harmonics`` (default 50, the paper's N) and the Nyquist bin are dropped.
+        ``fields``: also velocity profiles; ``conductivity``: also sigma_blood(t).
+        """
+        p_in = np.asarray(pressure, float)
+        single = p_in.ndim == 1
+        p_in = np.atleast_2d(p_in)
+        if p_in.ndim != 2 or p_in.shape[1] < 4:
+            raise ValueError(f"pressure must have shape (n_samples,) or (n_beats, n_samples) "
+                             f"with n_samples >= 4, got {np.shape(pressure)}")
+        if not np.all(np.isfinite(p_in)):
+            raise ValueError("pressure must be finite (NaN or inf found)")
+        nb, ns = p_in.shape
+        if (fs is None) == (period is None):
+            raise ValueError("give exactly one of fs (Hz) or period (s)")
+        T = (ns / np.asarray(fs, float)) if period is None else np.asarray(period, float)
+        T = np.broadcast_to(T, (nb,)).astype(float)
+        if np.any(~np.isfinite(T)) or np.any(T <= 0):
+            raise ValueError(f"period = {T.min():g} s is outside the allowed range (0, inf)")
+        nh = (ns - 1) // 2 if n_harmonics is None else min(int(n_harmonics), (ns - 1) // 2)
+        if nh < 1:
+            raise ValueError(f"n_harmonics = {n_harmonics} is outside the allowed range >= 1")
+        c = np.fft.rfft(p_in, axis=-1) / ns                     # p = sum c_n e^{i n w t}
+        b0 = c[:, 0].real
+        harm = c[:, 1:nh + 1]                                   # (nb, nh)
+        w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
+        h_unit = self._interpolate(w, b0)                       # (nb, nh, n_out)
+        H = h_unit * harm[..., None]
+
+        p = self.params
+        nr, nz, nf = self.xr.size, self.wz.size, self.r_over_a.size
+        a = self.mean_radius(b0)                                # (nb,)
+        b0_rad = self.radial_mean_inlet_pressure(b0)
+        ks = poiseuille_pressure_gradient(p.mean_wall_shear_stress, a)
+        tau0 = p.mean_wall_shear_stress
+
+        def synth(coef, mean):
+            """Time series from harmonic coefficients (..., nh) and mean (...)."""
+            full = np.zeros(coef.shape[:-1] + (ns // 2 + 1,), complex)
+            full[..., 0] = mean
+            full[..., 1:nh + 1] = coef
+            return np.fft.irfft(full, n=ns, axis=-1) * ns
+
+        radius = synth(H[..., 0], a)
+        p_loc = synth(H[..., 1], b0_rad + ks * self.location)
+        wss = synth(H[..., 2], np.full(nb, tau0))
+        o = 3
+        tau_r = h_unit[..., o:o + nr]                           # separable: tau(r) (B_f-B_b)
+        dz = H[..., o + nr:o + nr + nz]
+        o += nr + nz
+        shear = sigma = None
+        if conductivity:
+            coef = np.einsum("bni,bnj->bijn", tau_r, dz)        # (nb, nr, nz, nh)
+            mean = np.broadcast_to((-tau0 * self.xr)[None, :, None], (nb, nr, nz))
+            shear = synth(coef, mean)
+            sigma = blood_conductivity_fast(shear, self.wr, self.wz, p, orientation,
+                                            deformation)
+        uz = ur = None
+        if fields:
+            r = self.r_over_a[None, :] * a[:, None]
+            uz = synth(np.moveaxis(H[..., o:o + nf], 1, 2),
+                       tau0 * (a[:, None] ** 2 - r ** 2) / (2 * a[:, None] * p.blood_viscosity))
+            ur = synth(np.moveaxis(H[..., o + nf:o + 2 * nf], 1, 2), np.zeros((nb, nf)))
+        t = T[:, None] * np.arange(ns)[None, :] / ns
+        res = PulseResult(t=t, radius=radius, mean_radius=a, pressure=p_loc,
+                          wall_shear_stress=wss, r_over_a=self.r_over_a, axial_velocity=uz,
+                          radial_velocity=ur, shear=shear, sigma_blood=sigma)
+        if single:
+            for k, v in vars(res).items():
+                if isinstance(v, np.ndarray) and k != "r_over_a" and v.ndim >= 1 \
+                        and v.shape[0] == 1:
+                    setattr(res, k, v[0])
+        return res
+
+
+def radial_pulse(pressure, fs=None, period=None, params: HemodynamicParameters | None = None,
+                 inlet: str = "radial", outlet: str = "none", location: float | None = None,
+                 **kwargs) -> PulseResult:
+    """One call: ``RadialPulseModel(params, inlet, outlet, location).run(pressure, fs, period,
+    **kwargs)``; see `RadialPulseModel.run`."""
+    return RadialPulseModel(params, inlet, outlet, location).run(pressure, fs, period, **kwargs)
