@@ -15,7 +15,10 @@ What it does, in order, for every record of a data folder (default ``../shared/d
    maxima in the second derivative"): the foot before peak k and the foot before peak k+1 are
    the maxima of the second derivative of the trace, low-passed at 10 Hz (4th-order
    Butterworth, zero phase, Supp. Disc. 6.5.1; used for foot location only), between each
-   interval's pressure minimum (less 0.05 s) and the following peak;
+   interval's pressure minimum (less 0.05 s) and the following peak; the foot-to-foot beat
+   must again hold no NaN and pass the clean rule on its own samples (it borrows the stretch
+   from the foot to the peak from the previous, unchecked interval), else it counts as
+   ``realign_failed``;
 5. the foot-to-foot beat is resampled by piecewise cubic Hermite interpolation (pchip, the
    MATLAB meaning of 6.5.5's "cubic interpolation"; no overshoot) to
    n = 100 samples at t_j = j T / n, j = 0..n-1 (the end foot, which is the next beat's start,
@@ -459,6 +462,14 @@ class FolderReport:
         return g
 
 
+def _passes(b: np.ndarray, fs: float, u: dict) -> bool:
+    """The clean rule on a re-aligned beat's own samples (mmHg, both feet included)."""
+    hr = 60.0 * fs / (b.size - 1)
+    lo, hi = b.min(), b.max()
+    return (u["hr_min"] <= hr <= u["hr_max"] and lo >= u["p_min"] and hi <= u["p_max"]
+            and u["pp_min"] <= hi - lo <= u["pp_max"])
+
+
 def _process_trace(tr: AbpTrace, source: str, rule: CleanRule, windows: BeatWindows,
                    max_peak_index: int, n: int):
     x = tr.mmhg
@@ -480,6 +491,7 @@ def _process_trace(tr: AbpTrace, source: str, rule: CleanRule, windows: BeatWind
     if idx.size == 0:
         return row, beats
     feet = _feet(x, tr.fs, seg.peaks)
+    u = rule.in_data_units()
     out_p, out = [], {k: [] for k in ("sbp", "dbp", "period", "onset", "peak_index")}
     failed = 0
     for k in idx:
@@ -488,7 +500,7 @@ def _process_trace(tr: AbpTrace, source: str, rule: CleanRule, windows: BeatWind
             failed += 1
             continue
         b = x[f0:f1 + 1]
-        if not np.isfinite(b).all():
+        if not np.isfinite(b).all() or not _passes(b, tr.fs, u):
             failed += 1
             continue
         r = resample_beat(b, n)
