@@ -40,7 +40,6 @@ beside ``pressure``.
 """
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import time
 from dataclasses import dataclass
@@ -126,9 +125,10 @@ class BeatWindows:
 
     def contains(self, sbp, dbp, hr) -> np.ndarray:
         """Boolean mask: strictly inside all three windows (sbp, dbp in Pa, hr in Hz)."""
-        r = lambda v: round(v / MMHG, 9)
-        s, d = np.asarray(sbp) / MMHG, np.asarray(dbp) / MMHG
-        h = np.asarray(hr) / BPM
+        r = lambda v: round(v / MMHG, 9)   # compare in mmHg / bpm, to 1e-9, so that a
+        s = np.round(np.asarray(sbp) / MMHG, 9)   # recorded 60 mmHg is not 60.00000000000001
+        d = np.round(np.asarray(dbp) / MMHG, 9)
+        h = np.round(np.asarray(hr) / BPM, 9)
         return ((s > r(self.sbp_min)) & (s < r(self.sbp_max)) & (d > r(self.dbp_min))
                 & (d < r(self.dbp_max)) & (h > round(self.hr_min / BPM, 9))
                 & (h < round(self.hr_max / BPM, 9)))
@@ -355,9 +355,8 @@ def segment_beats(mmhg: np.ndarray, fs: float, rule: CleanRule = PAPER_RULE) -> 
     if nb:
         nan_cum = np.concatenate([[0], np.cumsum(~np.isfinite(x))])
         has_nan = (nan_cum[pk[1:] + 1] - nan_cum[pk[:-1]]) > 0
-        filled = np.where(np.isfinite(x), x, np.nan)
         for k in np.flatnonzero(~has_nan):
-            seg = filled[pk[k]:pk[k + 1] + 1]
+            seg = x[pk[k]:pk[k + 1] + 1]
             bmin[k], bmax[k] = seg.min(), seg.max()
     hr = 60.0 * fs / np.diff(pk) if nb else np.empty(0)
     ok = ~has_nan
@@ -374,7 +373,8 @@ def segment_beats(mmhg: np.ndarray, fs: float, rule: CleanRule = PAPER_RULE) -> 
 
 def _feet(mmhg: np.ndarray, fs: float, peaks: np.ndarray) -> np.ndarray:
     """Foot before each peak: the second-derivative maximum of the 10 Hz low-passed trace
-    between the preceding interval's minimum (less 0.05 s) and the peak (Supp. Disc. 6.5.5).
+    between that trace's minimum over the preceding interval (less 0.05 s) and the peak
+    (Supp. Disc. 6.5.5).
     The first peak's interval starts one beat length earlier (or at sample 0); -1 = none."""
     x = _fill_nan(mmhg)
     if x.size > 27 and fs > 20.5:

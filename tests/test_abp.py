@@ -165,6 +165,7 @@ def test_windows_are_open_intervals():
     assert w.contains(sbp, dbp, np.full(5, 75 * BPM)).tolist() == [False, True, True, False,
                                                                   False]
     assert not w.contains(120 * MMHG, 70 * MMHG, 40 * BPM)
+    assert not w.contains(120 * MMHG, (60 + 1e-14) * MMHG, 75 * BPM)   # 60 mmHg, rounding
 
 
 @needs_data
