@@ -92,10 +92,15 @@ def blood_conductivity(shear, radial_weights, axial_weights,
     return np.einsum("...ijt,i,j->...t", s, radial_weights, axial_weights)
 
 
+_TABLE_SIZE = 2048
+
+
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def _segment_conductivity_kernel(shear, wr, wz, sigma_p, hct, ratio0, b0_4mu, k_orient,
-                                 orientation, deformation, out):
+def _segment_conductivity_kernel(shear, wr, wz, table, step, out):
+    """out[b,t] = sum_ij wr_i wz_j sigma_cv(|shear[b,i,j,t]|), sigma_cv from a uniform table
+    in s = sqrt|tau| with 4-point Lagrange interpolation."""
     nb, nr, nz, nt = shear.shape
+    nmax = table.size - 4
     for b in numba.prange(nb):
         for t in range(nt):
             out[b, t] = 0.0
@@ -103,38 +108,36 @@ def _segment_conductivity_kernel(shear, wr, wz, sigma_p, hct, ratio0, b0_4mu, k_
             for j in range(nz):
                 wij = wr[i] * wz[j]
                 for t in range(nt):
-                    tau = abs(shear[b, i, j, t])
-                    ratio = ratio0
-                    if deformation:
-                        d = 1.0 + tau * b0_4mu
-                        ratio = ratio0 / (d * d * d)
-                    phi = math.acos(ratio)
-                    s = math.sin(phi)
-                    m = (phi - 0.5 * math.sin(2.0 * phi)) * ratio / (s * s * s)
-                    cb = 2.0 / (2.0 - m)
-                    cr = (1.0 / m) / 3.0 + 2.0 * cb / 3.0
-                    f = 0.0
-                    if orientation:
-                        q = k_orient * math.sqrt(tau)
-                        f = q / (1.0 + q)
-                    c = f * cb + (1.0 - f) * cr
-                    out[b, t] += wij * sigma_p * (1.0 - hct) / (1.0 + (c - 1.0) * hct)
+                    x = math.sqrt(abs(shear[b, i, j, t])) / step
+                    k = int(x) - 1
+                    if k < 0:
+                        k = 0
+                    elif k > nmax:
+                        k = nmax
+                    u = x - k
+                    v = (-(u - 1.0) * (u - 2.0) * (u - 3.0) * table[k] / 6.0
+                         + u * (u - 2.0) * (u - 3.0) * table[k + 1] / 2.0
+                         - u * (u - 1.0) * (u - 3.0) * table[k + 2] / 2.0
+                         + u * (u - 1.0) * (u - 2.0) * table[k + 3] / 6.0)
+                    out[b, t] += wij * v
 
 
 def blood_conductivity_fast(shear, radial_weights, axial_weights,
                             p: HemodynamicParameters | None = None, orientation: bool = True,
                             deformation: bool = True):
     """Compiled (numba, parallel) equivalent of `blood_conductivity` for shear of shape
-    (n_beats, n_radial, n_axial, n_t); requires a/b < 1 (oblate cells)."""
+    (n_beats, n_radial, n_axial, n_t) (Pa) -> (n_beats, n_t) (S/m).
+
+    sigma_cv is analytic in s = sqrt|tau|, so it is tabulated on a uniform grid of s over
+    the batch's range and interpolated (4-point Lagrange; relative error ~1e-12).
+    """
     p = p or HemodynamicParameters()
-    if not p.rbc_axis_ratio < 1.0:
-        return blood_conductivity(shear, radial_weights, axial_weights, p, orientation,
-                                  deformation)
     shear = np.ascontiguousarray(shear, dtype=float)
+    s_max = float(np.sqrt(np.abs(shear).max())) if shear.size else 0.0
+    step = max(s_max, 1e-6) / (_TABLE_SIZE - 4)
+    s_grid = step * np.arange(_TABLE_SIZE)
+    table = control_volume_conductivity(s_grid ** 2, p, orientation, deformation)
     out = np.empty((shear.shape[0], shear.shape[3]))
     _segment_conductivity_kernel(shear, np.asarray(radial_weights, float),
-                                 np.asarray(axial_weights, float), p.plasma_conductivity,
-                                 p.hematocrit, p.rbc_axis_ratio,
-                                 p.rbc_semi_axis / (4.0 * p.membrane_shear_modulus),
-                                 p.orientation_constant, orientation, deformation, out)
+                                 np.asarray(axial_weights, float), table, step, out)
     return out

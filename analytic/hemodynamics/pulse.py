@@ -28,6 +28,7 @@ from .tube import inflated_radius, poiseuille_pressure_gradient
 
 _EXACT_MAX = 512        # at most this many distinct harmonic frequencies: no interpolation
 _B0_DEGREE = 6          # Chebyshev degree in the mean pressure when beats differ in B0
+_B0_TOLERANCE = 1e-9    # trailing Chebyshev coefficients below this (relative) are dropped
 
 
 @numba.njit(parallel=True, cache=True)
@@ -40,13 +41,12 @@ def _gather_kernel(table, idx, wts, cheb, out):
         for n in range(nh):
             i0 = idx[b, n]
             for o in range(no):
-                acc = 0j
-                for k in range(nk):
-                    s = 0j
-                    for j in range(ntap):
-                        s += wts[b, n, j] * table[k, i0 + j, o]
-                    acc += cheb[b, k] * s
-                out[b, n, o] = acc
+                out[b, n, o] = 0j
+            for k in range(nk):
+                for j in range(ntap):
+                    c = cheb[b, k] * wts[b, n, j]
+                    for o in range(no):
+                        out[b, n, o] += c * table[k, i0 + j, o]
 
 
 @dataclass
@@ -129,14 +129,13 @@ class RadialPulseModel:
                                p.young_modulus, p.poisson_ratio)
 
     # -- transfer functions ------------------------------------------------------------
-    @property
-    def n_outputs(self) -> int:
-        return 3 + self.xr.size + self.wz.size + 2 * self.r_over_a.size
+    def n_outputs(self, fields: bool = True) -> int:
+        return 3 + self.xr.size + self.wz.size + (2 * self.r_over_a.size if fields else 0)
 
-    def transfer(self, w, mean_pressure: float) -> np.ndarray:
+    def transfer(self, w, mean_pressure: float, fields: bool = True) -> np.ndarray:
         """Transfer functions per unit inlet pressure harmonic, shape (n_w, n_outputs):
         [segment-mean eta, pressure at location, wall shear at location, tau(r_k) (n_radial),
-        (B_f - B_b)(z_j) (n_axial), u_z(r_m) at location, u_r(r_m) at location]."""
+        (B_f - B_b)(z_j) (n_axial), and with ``fields`` u_z(r_m), u_r(r_m) at location]."""
         p = self.params
         w = np.atleast_1d(np.asarray(w, float))
         tree = solve_tree(self.root, w, self.fluid, self.structured, float(mean_pressure),
@@ -149,11 +148,12 @@ class RadialPulseModel:
         cols = [eta, fl + bl, m.wall_shear_stress * (fl - bl)]
         cols += list(m.shear_stress(self.xr * a))               # tau(r_k), per unit B_f - B_b
         cols += list(fz - bz)
-        cols += list(m.axial_velocity(self.r_over_a * a) * (fl - bl))
-        cols += list(m.radial_velocity(self.r_over_a * a) * (fl + bl))
+        if fields:
+            cols += list(m.axial_velocity(self.r_over_a * a) * (fl - bl))
+            cols += list(m.radial_velocity(self.r_over_a * a) * (fl + bl))
         return np.stack(cols, axis=-1)
 
-    def _interpolate(self, w: np.ndarray, b0: np.ndarray) -> np.ndarray:
+    def _interpolate(self, w: np.ndarray, b0: np.ndarray, fields: bool) -> np.ndarray:
         """H(w[b, n], B0[b]) for all beats: (n_beats, n_h, n_outputs)."""
         nb, nh = w.shape
         lo, hi = float(b0.min()), float(b0.max())
@@ -170,7 +170,9 @@ class RadialPulseModel:
         else:
             # uniform grid, 4-point Lagrange interpolation (error ~ (dw K'l)^4)
             wmin, wmax = float(uniq[0]), float(uniq[-1])
-            dw = min(float(w[:, 0].min()) / 8.0, (wmax - wmin) / 16.0)
+            # reflections (tree, structured outlets) make H(w) resonant: finer grid
+            per_fundamental = 8.0 if self.outlet == "none" and self.inlet == "radial" else 32.0
+            dw = min(float(w[:, 0].min()) / per_fundamental, (wmax - wmin) / 16.0)
             ng = int(np.ceil((wmax - wmin) / dw)) + 4
             grid = wmin - dw + dw * np.arange(ng)
             x = (w - grid[0]) / dw
@@ -180,9 +182,9 @@ class RadialPulseModel:
                             -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6], axis=-1)
             idx = i0
         grid_ok = grid > 0
-        tables = np.empty((nodes.size, grid.size, self.n_outputs), complex)
+        tables = np.empty((nodes.size, grid.size, self.n_outputs(fields)), complex)
         for k, b in enumerate(nodes):
-            tables[k][grid_ok] = self.transfer(grid[grid_ok], b)
+            tables[k][grid_ok] = self.transfer(grid[grid_ok], b, fields)
             tables[k][~grid_ok] = 0.0
         if deg:
             # Chebyshev coefficients along B0 (discrete orthogonality on first-kind points)
@@ -190,10 +192,15 @@ class RadialPulseModel:
                 np.cos(np.pi * (np.arange(deg + 1) + 0.5) / (deg + 1)), deg)
             coef = (2.0 / (deg + 1)) * np.einsum("kd,kwo->dwo", tv, tables)
             coef[0] *= 0.5
-            cheb = np.polynomial.chebyshev.chebvander((2 * b0 - (hi + lo)) / (hi - lo), deg)
+            scale = np.abs(coef).max(axis=(0, 1))
+            tail = np.abs(coef).max(axis=1) > _B0_TOLERANCE * scale[None, :]
+            keep = int(np.nonzero(tail.any(axis=1))[0].max()) + 1
+            coef = coef[:keep]
+            cheb = np.polynomial.chebyshev.chebvander((2 * b0 - (hi + lo)) / (hi - lo),
+                                                      keep - 1)
         else:
             coef, cheb = tables, np.ones((nb, 1))
-        out = np.empty((nb, nh, self.n_outputs), complex)
+        out = np.empty((nb, nh, coef.shape[2]), complex)
         _gather_kernel(np.ascontiguousarray(coef), np.ascontiguousarray(idx, dtype=np.int64),
                        np.ascontiguousarray(wts, dtype=float),
                        np.ascontiguousarray(cheb, dtype=float), out)
@@ -231,7 +238,7 @@ class RadialPulseModel:
         b0 = c[:, 0].real
         harm = c[:, 1:nh + 1]                                   # (nb, nh)
         w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
-        h_unit = self._interpolate(w, b0)                       # (nb, nh, n_out)
+        h_unit = self._interpolate(w, b0, fields)                      # (nb, nh, n_out)
         H = h_unit * harm[..., None]
 
         p = self.params

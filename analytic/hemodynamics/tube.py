@@ -6,8 +6,7 @@ For the harmonic e^{i(w t - K z)} (w = n omega, rad/s) the solution is fixed by
 * Lambda = i^{3/2} alpha_n, alpha_n = a sqrt(rho w / mu) (Womersley number of the harmonic),
 * g = 2 J1(Lambda) / (Lambda J0(Lambda)),
 * z_n = E_sigma h K^2 / (rho a w^2), the root of the quadratic of Supp. Disc. 4.3 that
-  continues the Moens-Korteweg wave (the larger |z|; the other root is the fast axial wall
-  wave), and K = w sqrt(rho a z / (E_sigma h)) with Re K > 0, Im K < 0 (decaying forward wave),
+  continues the Moens-Korteweg wave (the other root is the axial wall wave), and K = w sqrt(rho a z / (E_sigma h)) with Re K > 0, Im K < 0 (decaying forward wave),
 * the elasticity factors G, G1, G2.
 
 Fields per unit pressure amplitude B of a forward wave (eq. 9a-9e, 10, 13):
@@ -125,7 +124,13 @@ def tube_modes(w, radius: float, thickness: float, young_modulus: float,
     disc = np.sqrt(a1 * a1 - 4.0 * a2 * a0)
     sign = np.where((np.conj(a1) * disc).real >= 0, 1.0, -1.0)
     q = -0.5 * (a1 + sign * disc)
-    z = q / a2                      # the large-|z| (pressure-wave) root, no cancellation
+    roots = np.stack([q / a2, a0 / q])          # both roots without cancellation
+    # the pressure wave is the root that continues 2 / ((1 - g)(1 - sigma^2)): Moens-Korteweg
+    # when inviscid, 2 / (1 - g) for a rigid (heavy) wall; the other root is the axial wall
+    # wave (fast for a light wall, slow for a heavy one)
+    target = 2.0 / ((1.0 - g) * (1.0 - sigma ** 2))
+    pick = np.argmin(np.abs(np.log(roots / target)), axis=0)
+    z = np.take_along_axis(roots, pick[None], axis=0)[0]
     K = w * np.sqrt(rho * radius * z / (e_sigma * thickness))
     K = np.where(K.real < 0, -K, K)
     G = (2.0 + z * (2.0 * sigma - 1.0)) / (z * (2.0 * sigma - g))
