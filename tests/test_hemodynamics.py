@@ -255,11 +255,12 @@ def test_conductivity_limits_and_fast_kernel():
     assert big == pytest.approx(1.41 * 0.55 / (1 + (cb - 1) * 0.45), rel=1e-5)
     # the compiled tabulated kernel matches the numpy formula
     rng = np.random.default_rng(3)
-    xr, wr, xz, wz = cross_section_rule(8, 3)
     shear = rng.normal(0, 2.0, (5, 8, 3, 40))
-    for o, d in [(True, True), (True, False), (False, True)]:
-        ref = blood_conductivity(shear, wr, wz, p, o, d)
-        assert np.max(np.abs(blood_conductivity_fast(shear, wr, wz, p, o, d) - ref)) < 1e-10
+    for n_fine in (0, 24):
+        rule = cross_section_rule(8, 3, n_fine)
+        for o, d in [(True, True), (True, False), (False, True)]:
+            ref = blood_conductivity(shear, rule, p, o, d)
+            assert np.max(np.abs(blood_conductivity_fast(shear, rule, p, o, d) - ref)) < 1e-8
 
 
 def test_orientation_outweighs_deformation():

@@ -79,13 +79,14 @@ class RadialPulseModel:
     ``"brachial"`` (inlet of the arm tree of Methods).  ``outlet``: ``"none"`` (no
     reflection, the paper's dataset set-up) or ``"structured"`` (structured-tree outlets).
     ``location``: distance (m) from the radial origin where fields are reported (default:
-    centre of the segment of interest).  ``n_radial``, ``n_axial``: Gauss nodes of eq. 20.
+    centre of the segment of interest).  ``n_radial``, ``n_axial``, ``n_fine``: nodes of
+    eq. 20 (see `conductivity.CrossSectionRule`).
     ``r_over_a``: radii (fractions of the mean radius) of the velocity-field output.
     """
 
     def __init__(self, params: HemodynamicParameters | None = None, inlet: str = "radial",
                  outlet: str = "none", location: float | None = None, n_radial: int = 16,
-                 n_axial: int = 4, r_over_a=None):
+                 n_axial: int = 4, r_over_a=None, n_fine: int = 96):
         self.params = p = params or HemodynamicParameters()
         if inlet not in ("radial", "brachial"):
             raise ValueError(f"inlet = {inlet!r} is not one of 'radial', 'brachial'")
@@ -100,7 +101,9 @@ class RadialPulseModel:
         if not 0.0 <= self.location <= p.radial_length:
             raise ValueError(f"location = {self.location:g} m is outside the allowed range "
                              f"[0, {p.radial_length:g}] m (along the radial artery)")
-        self.xr, self.wr, xz, self.wz = cross_section_rule(n_radial, n_axial)
+        self.rule = cross_section_rule(n_radial, n_axial, n_fine)
+        self.xr, self.wz = self.rule.x, self.rule.wz
+        xz = self.rule.z
         self.z_nodes = z0 + xz * p.segment_length
         self.r_over_a = (np.linspace(0.0, 1.0, 11) if r_over_a is None
                          else np.asarray(r_over_a, float))
@@ -267,7 +270,7 @@ class RadialPulseModel:
             coef = np.einsum("bni,bnj->bijn", tau_r, dz)        # (nb, nr, nz, nh)
             mean = np.broadcast_to((-tau0 * self.xr)[None, :, None], (nb, nr, nz))
             shear = synth(coef, mean)
-            sigma = blood_conductivity_fast(shear, self.wr, self.wz, p, orientation,
+            sigma = blood_conductivity_fast(shear, self.rule, p, orientation,
                                             deformation)
         uz = ur = None
         if fields:
