@@ -295,12 +295,15 @@ def test_hematocrit_and_plasma_move_the_mean_only():
 
 
 # -- fast paths and forward model ----------------------------------------------------------
-@pytest.mark.parametrize("inlet, outlet, tol", [("radial", "none", 1e-6),
-                                                ("brachial", "structured", 2e-5)])
-def test_batched_interpolated_path_matches_per_beat(inlet, outlet, tol):
+@pytest.mark.parametrize("inlet, outlet, common, tol", [
+    ("radial", "none", False, 1e-6), ("radial", "none", True, 1e-6),
+    ("brachial", "structured", False, 2e-5)])
+def test_batched_interpolated_path_matches_per_beat(inlet, outlet, common, tol):
+    """Batches (tables on a frequency grid or on the common harmonics, Chebyshev in the
+    mean pressure) agree with beats run one at a time (exact transfer functions)."""
     rng = np.random.default_rng(7)
     nb, n = 700, 100
-    periods = rng.uniform(0.5, 1.1, nb)
+    periods = np.full(nb, 0.8) if common else rng.uniform(0.5, 1.1, nb)
     beats = np.stack([brachial_beat(n, T, rng.uniform(100, 160), rng.uniform(60, 95))[0]
                       for T in periods])
     m = RadialPulseModel(inlet=inlet, outlet=outlet)
