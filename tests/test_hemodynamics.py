@@ -290,7 +290,8 @@ def test_hematocrit_and_plasma_move_the_mean_only():
         mean_change = abs(res.sigma_blood.mean() / base.sigma_blood.mean() - 1)
         assert mean_change > 0.1
         # waveform shape (normalised by the mean) changes far less than the mean
-        shape = res.sigma_blood / res.sigma_blood.mean() - base.sigma_blood / base.sigma_blood.mean()
+        shape = (res.sigma_blood / res.sigma_blood.mean()
+                 - base.sigma_blood / base.sigma_blood.mean())
         assert np.max(np.abs(shape)) < 0.1 * mean_change
 
 

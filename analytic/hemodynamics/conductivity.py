@@ -32,7 +32,8 @@ def fricke_factors(axis_ratio):
     phi = np.arccos(np.clip(ratio, 0.0, 1.0))
     s = np.sin(phi)
     with np.errstate(invalid="ignore", divide="ignore"):
-        m = np.where(ratio < 1.0, (phi - 0.5 * np.sin(2 * phi)) * ratio / np.where(s > 0, s, 1) ** 3,
+        m = np.where(ratio < 1.0,
+                     (phi - 0.5 * np.sin(2 * phi)) * ratio / np.where(s > 0, s, 1) ** 3,
                      2.0 / 3.0)
     ca = 1.0 / m
     cb = 2.0 / (2.0 - m)

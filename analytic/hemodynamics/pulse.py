@@ -53,7 +53,8 @@ def _gather_kernel(table, idx, wts, cheb, out):
 class PulseResult:
     """Outputs for a batch of beats (time along the last axis, SI units).
 
-    radius (n_beats, n_t): segment-averaged radial radius (m); pressure (n_beats, n_t): at
+    radius (n_beats, n_t): segment-averaged radial radius (m), the BioZ model's input;
+    local_radius (n_beats, n_t): radius at ``location`` (m); pressure (n_beats, n_t): at
     ``location`` (Pa); wall_shear_stress (n_beats, n_t): -mu du_z/dr at the wall (Pa);
     axial_velocity, radial_velocity (n_beats, n_r, n_t) at radii ``r`` (m, per beat:
     ``r_over_a`` times the mean radius) (m/s); shear (n_beats, n_radial, n_axial, n_t) on the
@@ -62,6 +63,7 @@ class PulseResult:
 
     t: np.ndarray
     radius: np.ndarray
+    local_radius: np.ndarray
     mean_radius: np.ndarray
     pressure: np.ndarray
     wall_shear_stress: np.ndarray
@@ -133,11 +135,11 @@ class RadialPulseModel:
 
     # -- transfer functions ------------------------------------------------------------
     def n_outputs(self, fields: bool = True) -> int:
-        return 3 + self.xr.size + self.wz.size + (2 * self.r_over_a.size if fields else 0)
+        return 4 + self.xr.size + self.wz.size + (2 * self.r_over_a.size if fields else 0)
 
     def transfer(self, w, mean_pressure: float, fields: bool = True) -> np.ndarray:
         """Transfer functions per unit inlet pressure harmonic, shape (n_w, n_outputs):
-        [segment-mean eta, pressure at location, wall shear at location, tau(r_k) (n_radial),
+        [segment-mean eta, pressure, wall shear and eta at location, tau(r_k) (n_radial),
         (B_f - B_b)(z_j) (n_axial), and with ``fields`` u_z(r_m), u_r(r_m) at location]."""
         p = self.params
         w = np.atleast_1d(np.asarray(w, float))
@@ -148,7 +150,8 @@ class RadialPulseModel:
         fz, bz = v.amplitudes(self.z_nodes)                     # (n_axial, n_w)
         fl, bl = v.amplitudes(self.location)                    # (n_w,)
         eta = m.radial_displacement * np.einsum("j,jw->w", self.wz, fz + bz)
-        cols = [eta, fl + bl, m.wall_shear_stress * (fl - bl)]
+        cols = [eta, fl + bl, m.wall_shear_stress * (fl - bl),
+                m.radial_displacement * (fl + bl)]
         cols += list(m.shear_stress(self.xr * a))               # tau(r_k), per unit B_f - B_b
         cols += list(fz - bz)
         if fields:
@@ -261,7 +264,8 @@ class RadialPulseModel:
         radius = synth(H[..., 0], a)
         p_loc = synth(H[..., 1], b0_rad + ks * self.location)
         wss = synth(H[..., 2], np.full(nb, tau0))
-        o = 3
+        local_radius = synth(H[..., 3], a)
+        o = 4
         tau_r = h_unit[..., o:o + nr]                           # separable: tau(r) (B_f-B_b)
         dz = H[..., o + nr:o + nr + nz]
         o += nr + nz
@@ -279,7 +283,8 @@ class RadialPulseModel:
                        tau0 * (a[:, None] ** 2 - r ** 2) / (2 * a[:, None] * p.blood_viscosity))
             ur = synth(np.moveaxis(H[..., o + nf:o + 2 * nf], 1, 2), np.zeros((nb, nf)))
         t = T[:, None] * np.arange(ns)[None, :] / ns
-        res = PulseResult(t=t, radius=radius, mean_radius=a, pressure=p_loc,
+        res = PulseResult(t=t, radius=radius, local_radius=local_radius, mean_radius=a,
+                          pressure=p_loc,
                           wall_shear_stress=wss, r_over_a=self.r_over_a, axial_velocity=uz,
                           radial_velocity=ur, shear=shear, sigma_blood=sigma)
         if single:

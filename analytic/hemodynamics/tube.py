@@ -6,7 +6,8 @@ For the harmonic e^{i(w t - K z)} (w = n omega, rad/s) the solution is fixed by
 * Lambda = i^{3/2} alpha_n, alpha_n = a sqrt(rho w / mu) (Womersley number of the harmonic),
 * g = 2 J1(Lambda) / (Lambda J0(Lambda)),
 * z_n = E_sigma h K^2 / (rho a w^2), the root of the quadratic of Supp. Disc. 4.3 that
-  continues the Moens-Korteweg wave (the other root is the axial wall wave), and K = w sqrt(rho a z / (E_sigma h)) with Re K > 0, Im K < 0 (decaying forward wave),
+  continues the Moens-Korteweg wave (the other root is the axial wall wave), and
+  K = w sqrt(rho a z / (E_sigma h)) with Re K > 0, Im K < 0 (decaying forward wave),
 * the elasticity factors G, G1, G2.
 
 Fields per unit pressure amplitude B of a forward wave (eq. 9a-9e, 10, 13):
