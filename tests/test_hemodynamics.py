@@ -122,6 +122,11 @@ def test_modes_satisfy_wall_equations():
     assert np.max(np.abs(res_d) / np.abs(w * D)) < 1e-10
     assert np.max(np.abs(res_b) / (1 / (RHO_W * h))) < 1e-10
     assert np.max(np.abs(res_a) / np.abs(w ** 2 * C)) < 1e-8
+    # eq. 15-16: the cross-section momentum balance rho dq/dt + pi a^2 dp/dz = -2 pi a tau_w
+    # ties the admittance (eq. 16) to the wall shear stress of the field (eq. 10)
+    lhs = 1j * RHO * w * m.admittance * B + np.pi * a ** 2 * (-1j * K * B)
+    rhs = -2 * np.pi * a * m.wall_shear_stress * B
+    assert np.max(np.abs(lhs - rhs) / np.abs(rhs)) < 1e-10
     # the neglected term is small: (n w)^2 << E_sigma / (rho_w a^2)
     assert np.max(w) ** 2 < 1e-3 * es / (RHO_W * a ** 2)
 
@@ -140,6 +145,12 @@ def test_mean_flow_is_poiseuille():
     expected = np.pi * res.mean_radius ** 3 * tau / (4 * mu)
     assert flow_t.mean() == pytest.approx(expected, rel=1e-4)
     assert res.wall_shear_stress.mean() == pytest.approx(tau, rel=1e-10)
+    # pressure-dependent mean radius a = a_hat + (B0 - B0_hat) a_hat^2 / (h E_sigma)
+    p = HemodynamicParameters()
+    a_hat, h = p.radial_radius, p.wall_thickness_ratio * p.radial_radius
+    expected_a = a_hat + (pb.mean() - 85 * MMHG) * a_hat ** 2 / (h * p.young_modulus / 0.75)
+    assert res.mean_radius == pytest.approx(expected_a, rel=1e-12)
+    assert res.radius.mean() == pytest.approx(expected_a, rel=1e-12)
 
 
 # -- tree ----------------------------------------------------------------------------------

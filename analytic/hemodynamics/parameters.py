@@ -170,9 +170,6 @@ class HemodynamicParameters:
                 except (TypeError, ValueError):
                     raise ValueError(f"{f.name} must be a real number, got {value!r}") from None
                 object.__setattr__(self, f.name, value)
-            if not math.isfinite(value) and f.name != "reference_mean_pressure":
-                raise ValueError(f"{f.name} = {value!r} is outside the allowed range: "
-                                 f"a finite number")
             lo, hi, lo_in, hi_in = VALID_RANGES[f.name]
             ok_lo = value >= lo if lo_in else value > lo
             ok_hi = value <= hi if hi_in else value < hi
@@ -182,11 +179,10 @@ class HemodynamicParameters:
         if self.segment_length > self.radial_length:
             raise ValueError(f"segment_length = {self.segment_length:g} m is outside the "
                              f"allowed range (0, radial_length = {self.radial_length:g}] m")
-        if self.st_min_radius >= min(self.radial_radius, self.interosseous_radius,
-                                     self.ulnar_radius):
+        smallest = min(self.radial_radius, self.interosseous_radius, self.distal_ulnar_radius)
+        if self.st_min_radius >= smallest:
             raise ValueError(f"st_min_radius = {self.st_min_radius:g} m is outside the allowed "
-                             f"range: below the smallest outlet radius "
-                             f"{min(self.radial_radius, self.interosseous_radius):g} m")
+                             f"range (0, {smallest:g}) m (below the smallest outlet radius)")
 
     # -- scaled and derived quantities (Table 1 formulas) --------------------------------
     @property

@@ -188,6 +188,8 @@ class RadialPulseModel:
                             -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6], axis=-1)
             idx = i0
         grid_ok = grid > 0
+        if len(self._st_cache) > 4:                              # one entry per grid
+            self._st_cache.clear()
         tables = np.empty((nodes.size, grid.size, self.n_outputs(fields)), complex)
         for k, b in enumerate(nodes):
             tables[k][grid_ok] = self.transfer(grid[grid_ok], b, fields)
