@@ -13,7 +13,8 @@ computed once per call or once per model.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -46,17 +47,51 @@ class AnalyticBioZ:
 @dataclass
 class ForwardResult:
     """Per beat (time on the last axis): impedance Z (ohm, complex), resistance = Re Z,
-    radius (m), sigma_blood (S/m) and the hemodynamic outputs (`PulseResult`)."""
+    radius (m), sigma_blood (S/m), the hemodynamic outputs (`PulseResult`) and the inputs
+    that produced them (``inputs``: parameters and options, for `to_dataset`)."""
 
     impedance: np.ndarray
     resistance: np.ndarray
     radius: np.ndarray
     sigma_blood: np.ndarray
     hemodynamics: PulseResult
+    inputs: dict = field(default_factory=dict)
 
     @property
     def t(self) -> np.ndarray:
         return self.hemodynamics.t
+
+    def to_dataset(self):
+        """An xarray Dataset with dims (beat, phase) (phase = t / period): R, X, abs_Z (ohm),
+        arg_Z (rad), radius (m), sigma_blood (S/m), pressure at the field location (Pa),
+        wall_shear_stress (Pa), t (s); the inputs are recorded as JSON attributes."""
+        import json
+
+        import xarray as xr
+
+        z = np.atleast_2d(self.impedance)
+        h = self.hemodynamics
+        two = lambda a: np.atleast_2d(a)                                     # noqa: E731
+        dims = ("beat", "phase")
+        data = {"R": (dims, z.real, {"units": "ohm"}), "X": (dims, z.imag, {"units": "ohm"}),
+                "abs_Z": (dims, np.abs(z), {"units": "ohm"}),
+                "arg_Z": (dims, np.angle(z), {"units": "rad"}),
+                "radius": (dims, two(self.radius), {"units": "m"}),
+                "sigma_blood": (dims, two(self.sigma_blood), {"units": "S/m"}),
+                "pressure": (dims, two(h.pressure), {"units": "Pa"}),
+                "wall_shear_stress": (dims, two(h.wall_shear_stress), {"units": "Pa"}),
+                "t": (dims, two(h.t), {"units": "s"})}
+        n = z.shape[1]
+        ds = xr.Dataset(data, coords={"phase": ("phase", np.arange(n) / n, {"units": "1"})})
+        try:
+            from importlib.metadata import version
+            pkg = version("wrist-bioz")
+        except Exception:
+            pkg = "unknown"
+        ds.attrs.update({k: json.dumps(v) for k, v in self.inputs.items()})
+        ds.attrs["package_version"] = pkg
+        ds.attrs["model"] = "analytic.forward.ForwardModel"
+        return ds
 
 
 class ForwardModel:
@@ -84,6 +119,13 @@ class ForwardModel:
         if not callable(bioz):
             raise ValueError(f"bioz must be callable (radius, sigma_blood) -> Z, got {bioz!r}")
         self.bioz = bioz
+        self.inputs = {
+            "hemodynamics": dataclasses.asdict(self.pulse.params),
+            "options": {"inlet": inlet, "outlet": outlet, "location": self.pulse.location,
+                        "n_radial": int(self.pulse.xr.size),
+                        "n_axial": int(self.pulse.wz.size)},
+            "bioz": (dataclasses.asdict(bioz.wrist) if isinstance(bioz, AnalyticBioZ)
+                     else repr(bioz))}
 
     def __call__(self, pressure, fs=None, period=None, fields: bool = False,
                  **options) -> ForwardResult:
@@ -96,7 +138,7 @@ class ForwardModel:
         if z.shape != h.radius.shape:
             raise ValueError(f"bioz returned shape {z.shape}, expected {h.radius.shape}")
         return ForwardResult(impedance=z, resistance=z.real, radius=h.radius,
-                             sigma_blood=h.sigma_blood, hemodynamics=h)
+                             sigma_blood=h.sigma_blood, hemodynamics=h, inputs=self.inputs)
 
 
 def forward(pressure, fs=None, period=None, hemodynamics: HemodynamicParameters | None = None,

@@ -348,3 +348,6 @@ def test_forward_model_default_and_custom_bioz():
     np.testing.assert_allclose(out.impedance.imag, out.sigma_blood)
     with pytest.raises(ValueError, match="tree"):
         ForwardModel(tree="leg")
+    ds = res.to_dataset()
+    np.testing.assert_array_equal(ds.R.values, res.resistance)
+    assert ds.R.dims == ("beat", "phase") and "hemodynamics" in ds.attrs
