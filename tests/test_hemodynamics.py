@@ -62,6 +62,8 @@ def test_bad_options_raise():
         Segment("x", -1e-3, 0.1, 0.1, 1e5, 0.5)
     with pytest.raises(ValueError, match="period"):
         RadialPulseModel().run(np.ones(50) * 1e4, period=-1.0)
+    with pytest.raises(ValueError, match="mm Hg"):
+        RadialPulseModel().run(brachial_beat()[0] / MMHG, period=0.8)
 
 
 # -- elastic tube --------------------------------------------------------------------------

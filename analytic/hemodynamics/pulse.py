@@ -22,13 +22,14 @@ import numba
 import numpy as np
 
 from .conductivity import blood_conductivity_fast, cross_section_rule
-from .parameters import HemodynamicParameters
+from .parameters import MMHG, HemodynamicParameters
 from .tree import Fluid, StructuredTree, arm_tree, radial_segment, solve_tree
 from .tube import inflated_radius, poiseuille_pressure_gradient
 
 _EXACT_MAX = 512        # at most this many distinct harmonic frequencies: no interpolation
 _B0_DEGREE = 6          # Chebyshev degree in the mean pressure when beats differ in B0
 _B0_TOLERANCE = 1e-9    # trailing Chebyshev coefficients below this (relative) are dropped
+_MEAN_PRESSURE_RANGE = (1e3, 4e4)   # Pa: 7.5-300 mm Hg; catches beats passed in mm Hg
 
 
 @numba.njit(parallel=True, cache=True)
@@ -244,6 +245,12 @@ class RadialPulseModel:
             raise ValueError(f"n_harmonics = {n_harmonics} is outside the allowed range >= 1")
         c = np.fft.rfft(p_in, axis=-1) / ns                     # p = sum c_n e^{i n w t}
         b0 = c[:, 0].real
+        lo, hi = _MEAN_PRESSURE_RANGE
+        if b0.min() < lo or b0.max() > hi:
+            bad = b0.min() if b0.min() < lo else b0.max()
+            raise ValueError(f"mean pressure = {bad:g} Pa is outside the allowed range "
+                             f"[{lo:g}, {hi:g}] Pa ({lo / MMHG:.1f}-{hi / MMHG:.0f} mm Hg); "
+                             f"pass pressures in Pa, not mm Hg")
         harm = c[:, 1:nh + 1]                                   # (nb, nh)
         w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
         h_unit = self._interpolate(w, b0, fields)                      # (nb, nh, n_out)
