@@ -322,6 +322,8 @@ def test_batched_interpolated_path_matches_per_beat(inlet, outlet, common, tol):
                       for T in periods])
     m = RadialPulseModel(inlet=inlet, outlet=outlet)
     batch = m.run(beats, period=periods)
+    chunked = m.run(beats[:300], period=periods[:300], chunk=128)
+    np.testing.assert_allclose(chunked.sigma_blood, batch.sigma_blood[:300], rtol=tol)
     for i in (0, 123, 699):
         one = m.run(beats[i], period=periods[i])
         for name in ("radius", "pressure", "wall_shear_stress", "axial_velocity",

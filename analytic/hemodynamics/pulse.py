@@ -59,8 +59,8 @@ class PulseResult:
     ``location`` (Pa); wall_shear_stress (n_beats, n_t): -mu du_z/dr at the wall (Pa);
     axial_velocity, radial_velocity (n_beats, n_r, n_t) at radii ``r`` (m, per beat:
     ``r_over_a`` times the mean radius) (m/s); shear (n_beats, n_radial, n_axial, n_t) on the
-    conductivity nodes (Pa); sigma_blood (n_beats, n_t) (S/m) when computed; mean_radius
-    (n_beats,) (m); t (n_beats, n_t) (s)."""
+    conductivity nodes (Pa) with ``keep_shear``; sigma_blood (n_beats, n_t) (S/m) when
+    computed; mean_radius (n_beats,) (m); t (n_beats, n_t) (s)."""
 
     t: np.ndarray
     radius: np.ndarray
@@ -160,9 +160,10 @@ class RadialPulseModel:
             cols += list(m.radial_velocity(self.r_over_a * a) * (fl + bl))
         return np.stack(cols, axis=-1)
 
-    def _interpolate(self, w: np.ndarray, b0: np.ndarray, fields: bool) -> np.ndarray:
-        """H(w[b, n], B0[b]) for all beats: (n_beats, n_h, n_outputs)."""
-        nb, nh = w.shape
+    def _tables(self, w: np.ndarray, b0: np.ndarray, fields: bool) -> dict:
+        """Transfer tables for a batch with harmonic frequencies ``w`` (n_beats, n_h) and mean
+        pressures ``b0``: on the distinct frequencies when they are few, otherwise on a
+        uniform grid; Chebyshev coefficients in B0 when the beats' B0 differ."""
         lo, hi = float(b0.min()), float(b0.max())
         if hi - lo <= 1e-9 * max(1.0, abs(hi)):
             nodes, deg = np.array([0.5 * (lo + hi)]), 0
@@ -170,31 +171,19 @@ class RadialPulseModel:
             deg = _B0_DEGREE
             nodes = 0.5 * (hi + lo) + 0.5 * (hi - lo) * np.cos(
                 np.pi * (np.arange(deg + 1) + 0.5) / (deg + 1))
-        uniq, inverse = np.unique(w, return_inverse=True)
+        uniq = np.unique(w)
         if uniq.size <= _EXACT_MAX:
-            grid, idx = uniq, inverse.reshape(nb, nh)
-            wts = np.ones((nb, nh, 1))
+            grid, dw = uniq, None
         else:
-            # uniform grid, 4-point Lagrange interpolation (error ~ (dw K'l)^4)
-            wmin, wmax = float(uniq[0]), float(uniq[-1])
+            # uniform grid, 4-point Lagrange interpolation (error ~ (dw dphase/dw)^4);
             # reflections (tree, structured outlets) make H(w) resonant: finer grid
+            wmin, wmax = float(uniq[0]), float(uniq[-1])
             per_fundamental = 8.0 if self.outlet == "none" and self.inlet == "radial" else 32.0
             dw = min(float(w[:, 0].min()) / per_fundamental, (wmax - wmin) / 16.0)
-            ng = int(np.ceil((wmax - wmin) / dw)) + 4
-            grid = wmin - dw + dw * np.arange(ng)
-            x = (w - grid[0]) / dw
-            i0 = np.clip(np.floor(x).astype(np.int64) - 1, 0, ng - 4)
-            t = x - i0                                          # in [1, 2) inside
-            wts = np.stack([-(t - 1) * (t - 2) * (t - 3) / 6, t * (t - 2) * (t - 3) / 2,
-                            -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6], axis=-1)
-            idx = i0
-        grid_ok = grid > 0
+            grid = wmin - dw + dw * np.arange(int(np.ceil((wmax - wmin) / dw)) + 4)
         if len(self._st_cache) > 4:                              # one entry per grid
             self._st_cache.clear()
-        tables = np.empty((nodes.size, grid.size, self.n_outputs(fields)), complex)
-        for k, b in enumerate(nodes):
-            tables[k][grid_ok] = self.transfer(grid[grid_ok], b, fields)
-            tables[k][~grid_ok] = 0.0
+        tables = np.stack([self.transfer(grid, b, fields) for b in nodes])
         if deg:
             # Chebyshev coefficients along B0 (discrete orthogonality on first-kind points)
             tv = np.polynomial.chebyshev.chebvander(
@@ -203,14 +192,33 @@ class RadialPulseModel:
             coef[0] *= 0.5
             scale = np.abs(coef).max(axis=(0, 1))
             tail = np.abs(coef).max(axis=1) > _B0_TOLERANCE * scale[None, :]
-            keep = int(np.nonzero(tail.any(axis=1))[0].max()) + 1
-            coef = coef[:keep]
-            cheb = np.polynomial.chebyshev.chebvander((2 * b0 - (hi + lo)) / (hi - lo),
-                                                      keep - 1)
+            coef = coef[:int(np.nonzero(tail.any(axis=1))[0].max()) + 1]
         else:
-            coef, cheb = tables, np.ones((nb, 1))
+            coef = tables
+        return {"coef": np.ascontiguousarray(coef), "grid": grid, "dw": dw, "lo": lo, "hi": hi}
+
+    @staticmethod
+    def _evaluate(tab: dict, w: np.ndarray, b0: np.ndarray) -> np.ndarray:
+        """H(w[b, n], B0[b]) from `_tables`: (n_beats, n_h, n_outputs)."""
+        nb, nh = w.shape
+        grid, dw, coef = tab["grid"], tab["dw"], tab["coef"]
+        if dw is None:
+            idx = np.searchsorted(grid, w)
+            wts = np.ones((nb, nh, 1))
+        else:
+            x = (w - grid[0]) / dw
+            idx = np.clip(np.floor(x).astype(np.int64) - 1, 0, grid.size - 4)
+            t = x - idx                                         # in [1, 2) inside
+            wts = np.stack([-(t - 1) * (t - 2) * (t - 3) / 6, t * (t - 2) * (t - 3) / 2,
+                            -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6], axis=-1)
+        if coef.shape[0] > 1:
+            lo, hi = tab["lo"], tab["hi"]
+            cheb = np.polynomial.chebyshev.chebvander((2 * b0 - (hi + lo)) / (hi - lo),
+                                                      coef.shape[0] - 1)
+        else:
+            cheb = np.ones((nb, 1))
         out = np.empty((nb, nh, coef.shape[2]), complex)
-        _gather_kernel(np.ascontiguousarray(coef), np.ascontiguousarray(idx, dtype=np.int64),
+        _gather_kernel(coef, np.ascontiguousarray(idx, dtype=np.int64),
                        np.ascontiguousarray(wts, dtype=float),
                        np.ascontiguousarray(cheb, dtype=float), out)
         return out
@@ -218,12 +226,16 @@ class RadialPulseModel:
     # -- beats ----------------------------------------------------------------------------
     def run(self, pressure, fs=None, period=None, n_harmonics: int | None = 50,
             fields: bool = True, conductivity: bool = True, orientation: bool = True,
-            deformation: bool = True) -> PulseResult:
+            deformation: bool = True, keep_shear: bool = False,
+            chunk: int = 1024) -> PulseResult:
         """Outputs for beats ``pressure`` (Pa), shape (n_samples,) or (n_beats, n_samples),
         each one period sampled uniformly from its start.  Give the sampling rate ``fs``
         (Hz, scalar or per beat) or the ``period`` (s, scalar or per beat).  Harmonics above
         ``n_harmonics`` (default 50, the paper's N) and the Nyquist bin are dropped.
-        ``fields``: also velocity profiles; ``conductivity``: also sigma_blood(t).
+        ``fields``: also velocity profiles; ``conductivity``: also sigma_blood(t) (with
+        ``orientation`` / ``deformation`` of the cells switchable); ``keep_shear``: also the
+        shear stress on the conductivity nodes.  Tables are built once per call; beats are
+        processed ``chunk`` at a time to bound memory.
         """
         p_in = np.asarray(pressure, float)
         single = p_in.ndim == 1
@@ -253,8 +265,7 @@ class RadialPulseModel:
                              f"pass pressures in Pa, not mm Hg")
         harm = c[:, 1:nh + 1]                                   # (nb, nh)
         w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
-        h_unit = self._interpolate(w, b0, fields)                      # (nb, nh, n_out)
-        H = h_unit * harm[..., None]
+        tab = self._tables(w, b0, fields)
 
         p = self.params
         nr, nz, nf = self.xr.size, self.wz.size, self.r_over_a.size
@@ -270,32 +281,42 @@ class RadialPulseModel:
             full[..., 1:nh + 1] = coef
             return np.fft.irfft(full, n=ns, axis=-1) * ns
 
-        radius = synth(H[..., 0], a)
-        p_loc = synth(H[..., 1], b0_rad + ks * self.location)
-        wss = synth(H[..., 2], np.full(nb, tau0))
-        local_radius = synth(H[..., 3], a)
-        o = 4
-        tau_r = h_unit[..., o:o + nr]                           # separable: tau(r) (B_f-B_b)
-        dz = H[..., o + nr:o + nr + nz]
-        o += nr + nz
-        shear = sigma = None
-        if conductivity:
-            coef = np.einsum("bni,bnj->bijn", tau_r, dz)        # (nb, nr, nz, nh)
-            mean = np.broadcast_to((-tau0 * self.xr)[None, :, None], (nb, nr, nz))
-            shear = synth(coef, mean)
-            sigma = blood_conductivity_fast(shear, self.rule, p, orientation,
-                                            deformation)
-        uz = ur = None
-        if fields:
-            r = self.r_over_a[None, :] * a[:, None]
-            uz = synth(np.moveaxis(H[..., o:o + nf], 1, 2),
-                       tau0 * (a[:, None] ** 2 - r ** 2) / (2 * a[:, None] * p.blood_viscosity))
-            ur = synth(np.moveaxis(H[..., o + nf:o + 2 * nf], 1, 2), np.zeros((nb, nf)))
+        radius, p_loc, wss, local_radius = (np.empty((nb, ns)) for _ in range(4))
+        sigma = np.empty((nb, ns)) if conductivity else None
+        shear = np.empty((nb, nr, nz, ns)) if (conductivity and keep_shear) else None
+        uz = np.empty((nb, nf, ns)) if fields else None
+        ur = np.empty((nb, nf, ns)) if fields else None
+        for s0 in range(0, nb, chunk):
+            sl = slice(s0, min(s0 + chunk, nb))
+            m = sl.stop - sl.start
+            h_unit = self._evaluate(tab, w[sl], b0[sl])         # (m, nh, n_out)
+            H = h_unit * harm[sl, :, None]
+            radius[sl] = synth(H[..., 0], a[sl])
+            p_loc[sl] = synth(H[..., 1], b0_rad[sl] + ks[sl] * self.location)
+            wss[sl] = synth(H[..., 2], np.full(m, tau0))
+            local_radius[sl] = synth(H[..., 3], a[sl])
+            o = 4
+            if conductivity:
+                tau_r = h_unit[..., o:o + nr]                   # separable: tau(r) (B_f-B_b)
+                dz = H[..., o + nr:o + nr + nz]
+                coef = np.einsum("bni,bnj->bijn", tau_r, dz)    # (m, nr, nz, nh)
+                mean = np.broadcast_to((-tau0 * self.xr)[None, :, None], (m, nr, nz))
+                sh = synth(coef, mean)
+                sigma[sl] = blood_conductivity_fast(sh, self.rule, p, orientation, deformation)
+                if shear is not None:
+                    shear[sl] = sh
+            o += nr + nz
+            if fields:
+                r = self.r_over_a[None, :] * a[sl, None]
+                uz[sl] = synth(np.moveaxis(H[..., o:o + nf], 1, 2),
+                               tau0 * (a[sl, None] ** 2 - r ** 2)
+                               / (2 * a[sl, None] * p.blood_viscosity))
+                ur[sl] = synth(np.moveaxis(H[..., o + nf:o + 2 * nf], 1, 2), np.zeros((m, nf)))
         t = T[:, None] * np.arange(ns)[None, :] / ns
         res = PulseResult(t=t, radius=radius, local_radius=local_radius, mean_radius=a,
-                          pressure=p_loc,
-                          wall_shear_stress=wss, r_over_a=self.r_over_a, axial_velocity=uz,
-                          radial_velocity=ur, shear=shear, sigma_blood=sigma)
+                          pressure=p_loc, wall_shear_stress=wss, r_over_a=self.r_over_a,
+                          axial_velocity=uz, radial_velocity=ur, shear=shear,
+                          sigma_blood=sigma)
         if single:
             for k, v in vars(res).items():
                 if isinstance(v, np.ndarray) and k != "r_over_a" and v.ndim >= 1 \
