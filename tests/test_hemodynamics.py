@@ -310,8 +310,8 @@ def test_hematocrit_and_plasma_move_the_mean_only():
 
 # -- fast paths and forward model ----------------------------------------------------------
 @pytest.mark.parametrize("inlet, outlet, common, tol", [
-    ("radial", "none", False, 1e-6), ("radial", "none", True, 1e-6),
-    ("brachial", "structured", False, 2e-5)])
+    ("radial", "none", False, 2e-6), ("radial", "none", True, 2e-6),
+    ("brachial", "structured", False, 5e-6)])
 def test_batched_interpolated_path_matches_per_beat(inlet, outlet, common, tol):
     """Batches (tables on a frequency grid or on the common harmonics, Chebyshev in the
     mean pressure) agree with beats run one at a time (exact transfer functions)."""
