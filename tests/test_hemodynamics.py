@@ -355,3 +355,16 @@ def test_forward_model_default_and_custom_bioz():
     ds = res.to_dataset()
     np.testing.assert_array_equal(ds.R.values, res.resistance)
     assert ds.R.dims == ("beat", "phase") and "hemodynamics" in ds.attrs
+
+
+def test_wall_moves_with_the_fluid_in_time():
+    """End to end: at the wall the radial velocity equals d(radius)/dt at the field location
+    (linearised no-penetration, eq. 8d), for the arm tree with reflections."""
+    pb, T = brachial_beat(128)
+    res = RadialPulseModel(inlet="brachial", outlet="structured").run(pb, period=T)
+    n = res.local_radius.size
+    k = np.fft.rfftfreq(n, d=T / n) * 2 * np.pi
+    drdt = np.fft.irfft(1j * k * np.fft.rfft(res.local_radius), n=n)
+    ur_wall = res.radial_velocity[-1]                         # r_over_a[-1] == 1
+    assert res.r_over_a[-1] == 1.0
+    assert np.max(np.abs(ur_wall - drdt)) < 1e-8 * np.max(np.abs(drdt))
