@@ -1,0 +1,353 @@
+"""Build a wrist phantom: gmsh OCC geometry of a `WristAnatomy` with a `Montage`, meshed.
+
+The skin, fat and muscle are nested elliptic cylinders; every other structure is an
+equal-area polygonal prism (see `phantoms.anatomy`); electrodes are faces trimmed out of the
+skin's outer surface along their developed outlines (``addTrimmedSurface`` with the outline
+splined through points on the surface), point electrodes are points embedded in it.  One
+boolean fragment makes everything conforming.  The result is a `fem.TissueMesh` (through the
+same path as user meshes, `fem.io.read_mesh`), whose regions map to canonical tissues.
+
+Mesh sizes (mm at ``resolution = "default"``; other resolutions scale them): near the
+electrodes 0.6, skin and fat layers at most 1.5 x their thickness, round structures about
+their polygon's face width, muscle far away 4.  The segment's cut ends are insulating; the
+mesh is closed (the solver grounds it).
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .anatomy import MM, WristAnatomy
+from .montage import Montage
+
+RESOLUTIONS = {"quick": 1.8, "default": 1.0, "fine": 0.75}
+H_FAR = 4.0          # mm, muscle far from everything
+H_ELECTRODE = 0.6    # mm, skin and fat under the electrodes
+
+
+def resolution_factor(resolution) -> float:
+    if isinstance(resolution, str):
+        if resolution not in RESOLUTIONS:
+            raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)} "
+                             f"or a number in [0.3, 3]")
+        return RESOLUTIONS[resolution]
+    f = float(resolution)
+    if not 0.3 <= f <= 3:
+        raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)} or "
+                         f"a number in [0.3, 3]")
+    return f
+
+
+@dataclass
+class WristPhantom:
+    """A meshed wrist: the `TissueMesh`, what it was built from, and its CAD volumes."""
+    tmesh: object
+    anatomy: WristAnatomy
+    montage: Montage
+    region_tissue: dict
+    cad_volumes: dict            # region -> m^3 (OpenCASCADE, exact geometry)
+    cad_areas: dict              # electrode -> m^2 (OpenCASCADE)
+    info: dict = field(default_factory=dict)
+
+    def mesh_volumes(self) -> dict:
+        """Meshed volume (m^3) of every region."""
+        m = self.tmesh.mesh
+        p = m.p[:, m.t]
+        vol = np.abs(np.einsum("ij,ij->j", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0],
+                                                    axis=0), p[:, 3] - p[:, 0])) / 6
+        return {name: float(vol[self.tmesh.tissue == k].sum())
+                for k, name in enumerate(self.tmesh.tissue_names)}
+
+    def admittivities(self, frequency: float, overrides: dict | None = None) -> dict:
+        """{region: complex admittivity (S/m)} at ``frequency`` (Hz); see
+        `phantoms.tissues.admittivities` for ``overrides``."""
+        from .tissues import admittivities
+        return admittivities(self.region_tissue, frequency, overrides)
+
+
+def _elliptic_cylinder(occ, a, b, length):
+    """Elliptic cylinder along x, semi-axis a along y and b along z (mm)."""
+    if a >= b:
+        c = occ.addEllipse(0, 0, 0, a, b, zAxis=[1, 0, 0], xAxis=[0, 1, 0])
+    else:
+        c = occ.addEllipse(0, 0, 0, b, a, zAxis=[1, 0, 0], xAxis=[0, 0, 1])
+    s = occ.addPlaneSurface([occ.addCurveLoop([c])])
+    occ.translate([(2, s)], -length / 2, 0, 0)
+    return next(t for d, t in occ.extrude([(2, s)], length, 0, 0) if d == 3)
+
+
+def _prism(occ, polygon_mm, length):
+    pts = [occ.addPoint(-length / 2, y, z) for y, z in polygon_mm]
+    lines = [occ.addLine(pts[i], pts[(i + 1) % len(pts)]) for i in range(len(pts))]
+    s = occ.addPlaneSurface([occ.addCurveLoop(lines)])
+    return next(t for d, t in occ.extrude([(2, s)], length, 0, 0) if d == 3)
+
+
+def _lateral_face(gmsh, volume):
+    faces = [t for _, t in gmsh.model.getBoundary([(3, volume)], oriented=False)]
+    return max(faces, key=lambda t: gmsh.model.occ.getMass(2, t))
+
+
+def _electrode_entities(gmsh, occ, anatomy, montage, skin_face):
+    """Trimmed faces (patches) and points (point electrodes) on the skin surface."""
+    patches, points = {}, {}
+    for e in montage.electrodes:
+        if e.is_point:
+            x, y, z = montage.to_surface(anatomy, np.array(e.point)[None])[0] / MM
+            points[e.name] = occ.addPoint(x, y, z)
+            continue
+        curves = []
+        for piece in e.pieces:
+            xyz = montage.to_surface(anatomy, piece) / MM
+            tags = [occ.addPoint(*p) for p in xyz]
+            curves.append((tags[0], tags[-1], tags))
+        # consecutive pieces share their end points: reuse the tags
+        for i in range(len(curves)):
+            nxt = curves[(i + 1) % len(curves)]
+            curves[i][2][-1] = nxt[2][0]
+        edges = [occ.addSpline(c[2]) if len(c[2]) > 2 else occ.addLine(*c[2])
+                 for c in curves]
+        wire = occ.addWire(edges)
+        patches[e.name] = occ.addTrimmedSurface(skin_face, [wire], wire3D=True)
+    return patches, points
+
+
+def _remove_empty_solids(gmsh, out) -> set:
+    """A trimmed face coincident with the skin can leave a zero-thickness solid between it
+    and a copy of it: remove such solids, and any face left bounding no solid."""
+    occ = gmsh.model.occ
+    volumes = [t for d, t in out if d == 3]
+    total = sum(abs(occ.getMass(3, t)) for t in volumes)
+    empty = {t for t in volumes if abs(occ.getMass(3, t)) < 1e-9 * total}
+    if empty:
+        occ.remove([(3, t) for t in sorted(empty)], recursive=True)
+        occ.synchronize()
+        free = [(2, t) for _, t in gmsh.model.getEntities(2)
+                if len(gmsh.model.getAdjacencies(2, t)[0]) == 0]
+        if free:
+            occ.remove(free, recursive=True)
+            occ.synchronize()
+    return empty
+
+
+def _skin_faces_like(gmsh, keys) -> list[int]:
+    """The exterior faces (bounding one solid) with the (bounding box, area) ``keys`` of
+    an electrode's faces as the fragment returned them."""
+    occ = gmsh.model.occ
+    exterior = [t for _, t in gmsh.model.getEntities(2)
+                if len(gmsh.model.getAdjacencies(2, t)[0]) == 1]
+    out = []
+    for box, area in keys:
+        match = [t for t in exterior
+                 if abs(abs(occ.getMass(2, t)) - area) <= 1e-7 * area
+                 and np.allclose(gmsh.model.getBoundingBox(2, t), box, atol=1e-6)]
+        if len(match) != 1:
+            raise RuntimeError(f"an electrode face matches {len(match)} skin faces, not one")
+        out.append(match[0])
+    return out
+
+
+def _size_fields(gmsh, anatomy, montage, f, boxes):
+    """Background mesh size: the minimum of per-structure boxes and layer constants."""
+    fld = gmsh.model.mesh.field
+    ids = []
+    sec = anatomy.section
+    h_far = H_FAR * f
+    for (y0, y1, z0, z1, h, thick) in boxes:
+        b = fld.add("Box")
+        fld.setNumber(b, "VIn", h)
+        fld.setNumber(b, "VOut", h_far)
+        for k, v in zip(("XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"),
+                        (-anatomy.length, anatomy.length, y0, y1, z0, z1)):
+            fld.setNumber(b, k, v)
+        fld.setNumber(b, "Thickness", thick)
+        ids.append(b)
+    # skin and fat everywhere: elements no larger than 1.5 x the layer's thickness
+    layer = min(h_far, max(1.5 * min(anatomy.skin_thickness, anatomy.fat_thickness) / MM,
+                           0.5) * f)
+    outer = fld.add("MathEval")
+    a, b = sec.half_width / MM, sec.half_height / MM
+    depth = (anatomy.skin_thickness + anatomy.fat_thickness) / MM
+    # r = normalised radius; points within the skin+fat band (plus a transition) get `layer`
+    fld.setString(outer, "F", f"{layer} + {h_far - layer} * "
+                  f"Min(1, Max(0, (1 - Sqrt((y/{a})^2 + (z/{b})^2)) * {min(a, b)} - {depth})"
+                  f" / {3 * h_far})")
+    ids.append(outer)
+    # under the electrodes
+    pts = np.vstack([montage.to_surface(anatomy, np.atleast_2d(e.point) if e.is_point
+                                        else e.outline()) for e in montage.electrodes]) / MM
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    e = fld.add("Box")
+    he = H_ELECTRODE * f
+    fld.setNumber(e, "VIn", he)
+    fld.setNumber(e, "VOut", h_far)
+    margin = 1.0 + depth
+    for k, v in zip(("XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"),
+                    (lo[0] - 1, hi[0] + 1, lo[1] - margin, hi[1] + margin,
+                     lo[2] - margin, hi[2] + 1)):
+        fld.setNumber(e, k, v)
+    fld.setNumber(e, "Thickness", 6 * f)
+    ids.append(e)
+    m = fld.add("Min")
+    fld.setNumbers(m, "FieldsList", ids)
+    fld.setAsBackgroundMesh(m)
+
+
+def _structure_boxes(anatomy, f):
+    """(ymin, ymax, zmin, zmax, h, transition) in mm for every inner structure."""
+    boxes = []
+    for name, poly in anatomy.polygons().items():
+        p = poly / MM
+        face = np.median(np.linalg.norm(np.diff(np.vstack([p, p[:1]]), axis=0), axis=1))
+        h = min(H_FAR, 1.3 * face) * f if anatomy.region_of(name) != "bone" else \
+            min(H_FAR, 1.0 * face) * f
+        boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max(), h,
+                      4 * h + 2))
+    return boxes
+
+
+def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
+                threads: int = 0) -> WristPhantom:
+    """Mesh ``anatomy`` with ``montage``'s electrodes (validated before any meshing)."""
+    import gmsh
+
+    from fem.io import read_mesh
+    import meshio
+
+    f = resolution_factor(resolution)
+    montage.check_on_skin(anatomy)
+    t0 = time.perf_counter()
+    L = anatomy.length / MM
+    sec = anatomy.section
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.NumThreads", threads)
+        occ = gmsh.model.occ
+        gmsh.model.add("wrist")
+        # inputs in priority order: later (inner) ones own the volume they share
+        inputs = []     # (region, volume tag)
+        skin_in = sec.shrunk(anatomy.skin_thickness)
+        fat_in = sec.shrunk(anatomy.skin_thickness + anatomy.fat_thickness)
+        outer = _elliptic_cylinder(occ, sec.half_width / MM, sec.half_height / MM, L)
+        inputs += [("skin", outer),
+                   ("fat", _elliptic_cylinder(occ, skin_in.half_width / MM,
+                                              skin_in.half_height / MM, L)),
+                   ("muscle", _elliptic_cylinder(occ, fat_in.half_width / MM,
+                                                 fat_in.half_height / MM, L))]
+        for name, (region, rnd) in anatomy.rounds().items():
+            inputs.append((region, _prism(occ, rnd.polygon() / MM, L)))
+        for bone in anatomy.bones:
+            for tissue, poly in bone.polygons().items():
+                inputs.append((tissue, _prism(occ, poly / MM, L)))
+        occ.synchronize()
+        skin_face = _lateral_face(gmsh, outer)
+        patches, points = _electrode_entities(gmsh, occ, anatomy, montage, skin_face)
+        tools = [(2, t) for t in patches.values()] + [(0, t) for t in points.values()]
+        out, out_map = occ.fragment([(3, t) for _, t in inputs], tools)
+        occ.synchronize()
+        electrode_faces = {}
+        for name, pieces in zip(list(patches) + list(points), out_map[len(inputs):]):
+            electrode_faces[name] = [t for d, t in pieces]
+        keys = {name: [(np.array(gmsh.model.getBoundingBox(2, f)), abs(occ.getMass(2, f)))
+                       for f in electrode_faces[name]] for name in patches}
+        empty = _remove_empty_solids(gmsh, out)
+        for name in patches:
+            electrode_faces[name] = _skin_faces_like(gmsh, keys[name])
+
+        owner = {}
+        for (region, _), pieces in zip(inputs, out_map[:len(inputs)]):
+            for d, t in pieces:
+                if d == 3 and t not in empty:
+                    owner[t] = region          # later inputs overwrite: innermost wins
+        region_volumes = {}
+        for t, region in owner.items():
+            region_volumes.setdefault(region, []).append(t)
+        cad_volumes = {r: sum(occ.getMass(3, t) for t in ts) * MM ** 3
+                       for r, ts in region_volumes.items()}
+        cad_areas = {n: sum(abs(occ.getMass(2, t)) for t in electrode_faces[n]) * MM ** 2
+                     for n in patches}
+
+        tags = {}
+        for k, (region, vols) in enumerate(sorted(region_volumes.items()), start=1):
+            gmsh.model.addPhysicalGroup(3, vols, k, name=region)
+            tags[k] = region
+        surf_tags = {}
+        for k, name in enumerate(patches, start=1000):
+            gmsh.model.addPhysicalGroup(2, electrode_faces[name], k, name=name)
+            surf_tags[k] = name
+
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        gmsh.option.setNumber("Mesh.Algorithm", 1)
+        gmsh.option.setNumber("Mesh.Algorithm3D", 10)
+        gmsh.option.setNumber("Mesh.Optimize", 1)
+        _size_fields(gmsh, anatomy, montage, f, _structure_boxes(anatomy, f))
+        t1 = time.perf_counter()
+        gmsh.model.mesh.generate(3)
+        t2 = time.perf_counter()
+
+        node_tags, coords, _ = gmsh.model.mesh.getNodes()
+        index = np.zeros(int(node_tags.max()) + 1, np.int64)
+        index[node_tags.astype(np.int64)] = np.arange(node_tags.size)
+        xyz = coords.reshape(-1, 3) * MM
+        cells, cell_tags = [], []
+        for k, region in tags.items():
+            for v in gmsh.model.getEntitiesForPhysicalGroup(3, k):
+                _, _, nodes = gmsh.model.mesh.getElements(3, v)
+                tets = index[nodes[0].astype(np.int64)].reshape(-1, 4)
+                cells.append(("tetra", tets))
+                cell_tags.append(np.full(len(tets), k))
+        for k, name in surf_tags.items():
+            for s in gmsh.model.getEntitiesForPhysicalGroup(2, k):
+                _, _, nodes = gmsh.model.mesh.getElements(2, s)
+                tris = index[nodes[0].astype(np.int64)].reshape(-1, 3)
+                cells.append(("triangle", tris))
+                cell_tags.append(np.full(len(tris), k))
+        point_xyz = {}
+        for name, t in points.items():
+            ptag = electrode_faces[name][0]
+            ntags, c, _ = gmsh.model.mesh.getNodes(0, ptag)
+            point_xyz[name] = np.asarray(c[:3]) * MM
+    finally:
+        gmsh.finalize()
+    mesh = meshio.Mesh(xyz, cells, cell_data={"tag": cell_tags})
+    tmesh = read_mesh(mesh, tissues=tags, surfaces=surf_tags, tag_key="tag",
+                      electrodes=point_xyz)
+    info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
+            "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
+            "total_s": round(time.perf_counter() - t0, 2), "resolution": f,
+            "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
+    return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
+                        cad_areas, info)
+
+
+def tet_quality(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Normalised radius ratio 3 r_in / r_circ of every tetrahedron: 1 for a regular one,
+    0 for a degenerate (sliver or flat) one."""
+    a, b, c, d = (p[:, t[i]].T for i in range(4))
+    vol = np.abs(np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a)) / 6
+    faces = [(a, b, c), (a, b, d), (a, c, d), (b, c, d)]
+    area = sum(0.5 * np.linalg.norm(np.cross(q - p0, r - p0), axis=1) for p0, q, r in faces)
+    r_in = 3 * vol / area
+    # circumradius: |alpha| / (12 V) with the edge-length products formula
+    ab, ac, ad = np.linalg.norm(b - a, axis=1), np.linalg.norm(c - a, axis=1), \
+        np.linalg.norm(d - a, axis=1)
+    bc, bd, cd = np.linalg.norm(c - b, axis=1), np.linalg.norm(d - b, axis=1), \
+        np.linalg.norm(d - c, axis=1)
+    x, y, z = ab * cd, ac * bd, ad * bc
+    prod = (x + y + z) * (-x + y + z) * (x - y + z) * (x + y - z)
+    r_circ = np.sqrt(np.maximum(prod, 0)) / (24 * np.maximum(vol, 1e-300))
+    return 3 * r_in / np.maximum(r_circ, 1e-300)
+
+
+def anatomy_hash(anatomy: WristAnatomy, montage: Montage, resolution) -> str:
+    """Content key of a mesh's inputs (for caches)."""
+    text = repr((anatomy, montage.name, montage.centre,
+                 [(e.name, e.point, [p.tolist() for p in e.pieces])
+                  for e in montage.electrodes], resolution_factor(resolution)))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
