@@ -5,7 +5,7 @@ Coordinates (SI, m): x along the forearm (the segment spans -length/2..length/2)
 an ellipse of the given circumference and aspect ratio (depth / width); skin and
 subcutaneous fat are layers under its surface; every other structure is a prism along x
 inside the muscle.  Round structures (tendons, nerves, vessels) and bones are equal-area
-polygons (``POLYGON_SIDES``): a linear tetrahedral mesh then meets their cross-sectional
+polygons (``POLYGON_FACE``): a linear tetrahedral mesh then meets their cross-sectional
 area exactly, which matters because an artery's effect on impedance scales with its area
 (a circle meshed with chords loses ~ 2 pi^2 / (3 n^2) of it).
 
@@ -22,8 +22,9 @@ import numpy as np
 MM = 1e-3
 #: smallest allowed distance between two structures' boundaries (m): keeps elements sound
 MIN_GAP = 0.2 * MM
-#: sides of the equal-area polygons that stand in for round structures and bones
-POLYGON_SIDES = {"round": 12, "bone": 32}
+#: target face width (m) and side limits of the equal-area polygons that stand in for
+#: round structures and bones: about one mesh element per face
+POLYGON_FACE = {"round": (1.0 * MM, 8, 24), "bone": (2.0 * MM, 12, 32)}
 
 
 def _check(owner: str, name: str, value: float, lo: float, hi: float, unit: str = "mm",
@@ -33,9 +34,17 @@ def _check(owner: str, name: str, value: float, lo: float, hi: float, unit: str 
                          f"{lo:g} to {hi:g} {unit}")
 
 
-def equal_area_polygon(y: float, z: float, a: float, b: float, sides: int) -> np.ndarray:
-    """Vertices (sides, 2) of a polygon inscribed in the ellipse (a along y, b along z),
+def polygon_sides(a: float, b: float, kind: str) -> int:
+    """Sides of the polygon for an ellipse (semi-axes a, b): faces near the target width."""
+    face, lo, hi = POLYGON_FACE[kind]
+    perimeter = np.pi * (3 * (a + b) - np.sqrt((3 * a + b) * (a + 3 * b)))
+    return int(np.clip(np.ceil(perimeter / face), lo, hi))
+
+
+def equal_area_polygon(y: float, z: float, a: float, b: float, kind: str) -> np.ndarray:
+    """Vertices (n, 2) of a polygon inscribed in the ellipse (a along y, b along z),
     scaled about its centre so that its area equals the ellipse's pi a b."""
+    sides = polygon_sides(a, b, kind)
     t = 2 * np.pi * np.arange(sides) / sides
     pts = np.column_stack([a * np.cos(t), b * np.sin(t)])
     area = 0.5 * abs(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1)
@@ -55,8 +64,7 @@ class Round:
         _check(self.name, "radius", self.radius, 0.2, 8.0)
 
     def polygon(self) -> np.ndarray:
-        return equal_area_polygon(self.y, self.z, self.radius, self.radius,
-                                  POLYGON_SIDES["round"])
+        return equal_area_polygon(self.y, self.z, self.radius, self.radius, "round")
 
 
 @dataclass(frozen=True)
@@ -80,7 +88,7 @@ class Bone:
 
     def polygons(self) -> dict[str, np.ndarray]:
         """{tissue: outer polygon} from the outside in (cortical, cancellous, marrow)."""
-        n, c = POLYGON_SIDES["bone"], self.cortical_thickness
+        n, c = "bone", self.cortical_thickness
         a, b = self.half_width, self.half_height
         out = {"bone_cortical": equal_area_polygon(self.y, self.z, a, b, n),
                "bone_cancellous": equal_area_polygon(self.y, self.z, a - c, b - c, n)}

@@ -26,6 +26,7 @@ from .montage import Montage
 RESOLUTIONS = {"quick": 1.8, "default": 1.0, "fine": 0.75}
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin and fat under the electrodes
+GRADING = 0.35       # largest size gradient |grad h| of the transitions
 
 
 def resolution_factor(resolution) -> float:
@@ -68,25 +69,25 @@ class WristPhantom:
         return admittivities(self.region_tissue, frequency, overrides)
 
 
-def _elliptic_cylinder(occ, a, b, length):
-    """Elliptic cylinder along x, semi-axis a along y and b along z (mm)."""
+def _ellipse_face(occ, section, length):
+    """The ellipse of ``section`` as a plane face in the cross-section x = -length/2 (mm)."""
+    a, b = section.half_width / MM, section.half_height / MM
     if a >= b:
-        c = occ.addEllipse(0, 0, 0, a, b, zAxis=[1, 0, 0], xAxis=[0, 1, 0])
+        c = occ.addEllipse(-length / 2, 0, 0, a, b, zAxis=[1, 0, 0], xAxis=[0, 1, 0])
     else:
-        c = occ.addEllipse(0, 0, 0, b, a, zAxis=[1, 0, 0], xAxis=[0, 0, 1])
-    s = occ.addPlaneSurface([occ.addCurveLoop([c])])
-    occ.translate([(2, s)], -length / 2, 0, 0)
-    return next(t for d, t in occ.extrude([(2, s)], length, 0, 0) if d == 3)
+        c = occ.addEllipse(-length / 2, 0, 0, b, a, zAxis=[1, 0, 0], xAxis=[0, 0, 1])
+    return occ.addPlaneSurface([occ.addCurveLoop([c])])
 
 
-def _prism(occ, polygon_mm, length):
+def _polygon_face(occ, polygon_mm, length):
     pts = [occ.addPoint(-length / 2, y, z) for y, z in polygon_mm]
     lines = [occ.addLine(pts[i], pts[(i + 1) % len(pts)]) for i in range(len(pts))]
-    s = occ.addPlaneSurface([occ.addCurveLoop(lines)])
-    return next(t for d, t in occ.extrude([(2, s)], length, 0, 0) if d == 3)
+    return occ.addPlaneSurface([occ.addCurveLoop(lines)])
 
 
-def _lateral_face(gmsh, volume):
+def _lateral_face(gmsh, volume, section, length):
+    """The skin solid's outer lateral face: the largest of its faces (the outer surface
+    has more area than the inner one)."""
     faces = [t for _, t in gmsh.model.getBoundary([(3, volume)], oriented=False)]
     return max(faces, key=lambda t: gmsh.model.occ.getMass(2, t))
 
@@ -150,11 +151,11 @@ def _skin_faces_like(gmsh, keys) -> list[int]:
     return out
 
 
-def _size_fields(gmsh, anatomy, montage, f, boxes):
-    """Background mesh size: the minimum of per-structure boxes and layer constants."""
+def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
+    """Background mesh size: the minimum of per-structure boxes, the skin/fat constant and
+    the box under the electrodes (mm)."""
     fld = gmsh.model.mesh.field
     ids = []
-    sec = anatomy.section
     h_far = H_FAR * f
     for (y0, y1, z0, z1, h, thick) in boxes:
         b = fld.add("Box")
@@ -165,31 +166,38 @@ def _size_fields(gmsh, anatomy, montage, f, boxes):
             fld.setNumber(b, k, v)
         fld.setNumber(b, "Thickness", thick)
         ids.append(b)
-    # skin and fat everywhere: elements no larger than 1.5 x the layer's thickness
-    layer = min(h_far, max(1.5 * min(anatomy.skin_thickness, anatomy.fat_thickness) / MM,
-                           0.5) * f)
-    outer = fld.add("MathEval")
+    # skin and fat everywhere: elements no larger than 1.5 x the layer's thickness, graded
+    # into the muscle
+    for thickness, volumes in layer_volumes:
+        h_layer = min(h_far, 1.5 * thickness / MM * min(f, 1.3))
+        c = fld.add("Constant")
+        fld.setNumber(c, "VIn", h_layer)
+        fld.setNumber(c, "IncludeBoundary", 1)
+        fld.setNumbers(c, "VolumesList", volumes)
+        ids.append(c)
+    sec = anatomy.section
     a, b = sec.half_width / MM, sec.half_height / MM
     depth = (anatomy.skin_thickness + anatomy.fat_thickness) / MM
-    # r = normalised radius; points within the skin+fat band (plus a transition) get `layer`
-    fld.setString(outer, "F", f"{layer} + {h_far - layer} * "
-                  f"Min(1, Max(0, (1 - Sqrt((y/{a})^2 + (z/{b})^2)) * {min(a, b)} - {depth})"
-                  f" / {3 * h_far})")
-    ids.append(outer)
-    # under the electrodes
+    h_layer = min(h_far, 1.5 * min(anatomy.skin_thickness, anatomy.fat_thickness) / MM
+                  * min(f, 1.3))
+    # (1 - normalised radius) * min semi-axis: the depth under the surface (exact at the
+    # palmar and dorsal tops, an underestimate at the sides, so the grading starts deeper)
+    g = fld.add("MathEval")
+    fld.setString(g, "F", f"{h_layer} + {h_far - h_layer} * Min(1, Max(0, ((1 - Sqrt((y/{a})^2"
+                  f" + (z/{b})^2)) * {min(a, b)} - {depth}) / {(h_far - h_layer) / GRADING}))")
+    ids.append(g)
     pts = np.vstack([montage.to_surface(anatomy, np.atleast_2d(e.point) if e.is_point
                                         else e.outline()) for e in montage.electrodes]) / MM
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     e = fld.add("Box")
-    he = H_ELECTRODE * f
-    fld.setNumber(e, "VIn", he)
+    fld.setNumber(e, "VIn", H_ELECTRODE * f)
     fld.setNumber(e, "VOut", h_far)
-    margin = 1.0 + depth
+    margin = 1.0 + (anatomy.skin_thickness + anatomy.fat_thickness) / MM
     for k, v in zip(("XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"),
                     (lo[0] - 1, hi[0] + 1, lo[1] - margin, hi[1] + margin,
                      lo[2] - margin, hi[2] + 1)):
         fld.setNumber(e, k, v)
-    fld.setNumber(e, "Thickness", 6 * f)
+    fld.setNumber(e, "Thickness", (h_far - H_ELECTRODE * f) / GRADING)
     ids.append(e)
     m = fld.add("Min")
     fld.setNumbers(m, "FieldsList", ids)
@@ -197,15 +205,20 @@ def _size_fields(gmsh, anatomy, montage, f, boxes):
 
 
 def _structure_boxes(anatomy, f):
-    """(ymin, ymax, zmin, zmax, h, transition) in mm for every inner structure."""
+    """(ymin, ymax, zmin, zmax, h, transition) in mm for every inner polygon: elements
+    about one polygon face wide (not coarsened with the resolution: thin prisms meshed
+    coarser than their width give flat elements)."""
+    polygons = [r.polygon() for _, r in anatomy.rounds().values()]
+    for bone in anatomy.bones:
+        polygons += list(bone.polygons().values())
     boxes = []
-    for name, poly in anatomy.polygons().items():
+    for poly in polygons:
         p = poly / MM
         face = np.median(np.linalg.norm(np.diff(np.vstack([p, p[:1]]), axis=0), axis=1))
-        h = min(H_FAR, 1.3 * face) * f if anatomy.region_of(name) != "bone" else \
-            min(H_FAR, 1.0 * face) * f
+        width = min(np.ptp(p[:, 0]), np.ptp(p[:, 1]))
+        h = min(H_FAR * f, 1.2 * face, width / 2.5)
         boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max(), h,
-                      4 * h + 2))
+                      (H_FAR * f - h) / GRADING))
     return boxes
 
 
@@ -224,48 +237,49 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     sec = anatomy.section
     gmsh.initialize(interruptible=False)
     try:
-        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.Terminal", 1 if __import__("os").environ.get("WRIST_GMSH_VERBOSE") else 0)
         gmsh.option.setNumber("General.NumThreads", threads)
         occ = gmsh.model.occ
         gmsh.model.add("wrist")
-        # inputs in priority order: later (inner) ones own the volume they share
-        inputs = []     # (region, volume tag)
+        # the cross-section at x = -L/2 as overlapping faces, in priority order: later
+        # (inner) faces own the area they share
         skin_in = sec.shrunk(anatomy.skin_thickness)
         fat_in = sec.shrunk(anatomy.skin_thickness + anatomy.fat_thickness)
-        outer = _elliptic_cylinder(occ, sec.half_width / MM, sec.half_height / MM, L)
-        inputs += [("skin", outer),
-                   ("fat", _elliptic_cylinder(occ, skin_in.half_width / MM,
-                                              skin_in.half_height / MM, L)),
-                   ("muscle", _elliptic_cylinder(occ, fat_in.half_width / MM,
-                                                 fat_in.half_height / MM, L))]
-        for name, (region, rnd) in anatomy.rounds().items():
-            inputs.append((region, _prism(occ, rnd.polygon() / MM, L)))
+        inputs = [("skin", _ellipse_face(occ, sec, L)), ("fat", _ellipse_face(occ, skin_in, L)),
+                  ("muscle", _ellipse_face(occ, fat_in, L))]
+        for region, rnd in anatomy.rounds().values():
+            inputs.append((region, _polygon_face(occ, rnd.polygon() / MM, L)))
         for bone in anatomy.bones:
             for tissue, poly in bone.polygons().items():
-                inputs.append((tissue, _prism(occ, poly / MM, L)))
+                inputs.append((tissue, _polygon_face(occ, poly / MM, L)))
+        pieces, piece_map = occ.fragment([(2, t) for _, t in inputs], [])
+        owner = {}
+        for (region, _), parts in zip(inputs, piece_map):
+            for _, t in parts:
+                owner[t] = region
+        # extrude the conforming cross-section along the forearm: no 3-D booleans needed
+        extruded = occ.extrude(pieces, L, 0, 0)
+        volumes = [t for d, t in extruded if d == 3]
+        region_volumes = {}
+        for (_, face), vol in zip(pieces, volumes):
+            region_volumes.setdefault(owner[face], []).append(vol)
         occ.synchronize()
-        skin_face = _lateral_face(gmsh, outer)
+        (skin_volume,) = region_volumes["skin"]
+        skin_face = _lateral_face(gmsh, skin_volume, sec, L)
         patches, points = _electrode_entities(gmsh, occ, anatomy, montage, skin_face)
         tools = [(2, t) for t in patches.values()] + [(0, t) for t in points.values()]
-        out, out_map = occ.fragment([(3, t) for _, t in inputs], tools)
+        # split the skin's outer face along the electrodes (only the skin solid changes;
+        # its faces shared with the fat and the ends stay shared)
+        out, out_map = occ.fragment([(3, skin_volume)], tools)
         occ.synchronize()
-        electrode_faces = {}
-        for name, pieces in zip(list(patches) + list(points), out_map[len(inputs):]):
-            electrode_faces[name] = [t for d, t in pieces]
+        electrode_faces = {name: [t for _, t in parts]
+                           for name, parts in zip(list(patches) + list(points), out_map[1:])}
         keys = {name: [(np.array(gmsh.model.getBoundingBox(2, f)), abs(occ.getMass(2, f)))
                        for f in electrode_faces[name]] for name in patches}
         empty = _remove_empty_solids(gmsh, out)
+        region_volumes["skin"] = [t for d, t in out_map[0] if d == 3 and t not in empty]
         for name in patches:
             electrode_faces[name] = _skin_faces_like(gmsh, keys[name])
-
-        owner = {}
-        for (region, _), pieces in zip(inputs, out_map[:len(inputs)]):
-            for d, t in pieces:
-                if d == 3 and t not in empty:
-                    owner[t] = region          # later inputs overwrite: innermost wins
-        region_volumes = {}
-        for t, region in owner.items():
-            region_volumes.setdefault(region, []).append(t)
         cad_volumes = {r: sum(occ.getMass(3, t) for t in ts) * MM ** 3
                        for r, ts in region_volumes.items()}
         cad_areas = {n: sum(abs(occ.getMass(2, t)) for t in electrode_faces[n]) * MM ** 2
@@ -283,11 +297,16 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-        gmsh.option.setNumber("Mesh.Algorithm", 1)
-        gmsh.option.setNumber("Mesh.Algorithm3D", 10)
+        gmsh.option.setNumber("Mesh.Algorithm", 6)
+        gmsh.option.setNumber("Mesh.Algorithm3D", 1)
         gmsh.option.setNumber("Mesh.Optimize", 1)
-        _size_fields(gmsh, anatomy, montage, f, _structure_boxes(anatomy, f))
+        gmsh.option.setNumber("Mesh.OptimizeNetgen", 1)
+        layers = [(anatomy.skin_thickness, region_volumes["skin"]),
+                  (anatomy.fat_thickness, region_volumes["fat"])]
+        _size_fields(gmsh, anatomy, montage, f, _structure_boxes(anatomy, f), layers)
         t1 = time.perf_counter()
+        gmsh.model.mesh.generate(2)
+        t15 = time.perf_counter()
         gmsh.model.mesh.generate(3)
         t2 = time.perf_counter()
 
@@ -319,7 +338,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     tmesh = read_mesh(mesh, tissues=tags, surfaces=surf_tags, tag_key="tag",
                       electrodes=point_xyz)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
-            "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
+            "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2), "surface_s": round(t15 - t1, 2),
             "total_s": round(time.perf_counter() - t0, 2), "resolution": f,
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,

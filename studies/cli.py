@@ -91,6 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--resolution", type=float, default=1.0,
                           help="mesh size factor of the full run (default 1; 2 = coarser)")
     validate.set_defaults(run=_cmd_validate)
+
+    from studies import cli_hemodynamics, cli_phantoms
+    cli_phantoms.add_commands(sub)
+    cli_hemodynamics.add_commands(sub)
     return parser
 
 
