@@ -104,7 +104,7 @@ class Artery:
 
     ``lateral``: y of the centre (m); ``depth``: centre below the skin surface straight above
     it (m); ``vein_radius``: radius of the two accompanying veins (0 = none), which lie on
-    either side of the artery, 30 degrees below its centre line, ``MIN_GAP`` + 0.3 mm away."""
+    either side of the artery, 30 degrees below its centre line, ``MIN_GAP`` + 0.5 mm away."""
     name: str
     lateral: float
     depth: float
@@ -301,7 +301,7 @@ class WristAnatomy:
             y, z = self.artery_centre(a)
             out[a.name] = (a.name, Round(a.name, y, z, a.radius))
             if a.vein_radius:
-                off = a.radius + MIN_GAP + 0.3 * MM + a.vein_radius
+                off = a.radius + MIN_GAP + 0.5 * MM + a.vein_radius
                 for side, sign in (("lateral", 1), ("medial", -1)):
                     n = f"{a.name}_vein_{side}"
                     out[n] = ("vein", Round(n, y + sign * off * np.cos(np.pi / 6),

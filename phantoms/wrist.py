@@ -23,7 +23,7 @@ import numpy as np
 from .anatomy import MM, WristAnatomy
 from .montage import Montage
 
-RESOLUTIONS = {"quick": 1.8, "default": 1.0, "fine": 0.75}
+RESOLUTIONS = {"quick": 2.2, "default": 1.0, "fine": 0.75}
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin and fat under the electrodes
 GRADING = 0.35       # largest size gradient |grad h| of the transitions
@@ -169,7 +169,7 @@ def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
     # skin and fat everywhere: elements no larger than 1.5 x the layer's thickness, graded
     # into the muscle
     for thickness, volumes in layer_volumes:
-        h_layer = min(h_far, 1.5 * thickness / MM * min(f, 1.3))
+        h_layer = min(h_far, 1.5 * thickness / MM * min(f, 1.6))
         c = fld.add("Constant")
         fld.setNumber(c, "VIn", h_layer)
         fld.setNumber(c, "IncludeBoundary", 1)
@@ -179,7 +179,7 @@ def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
     a, b = sec.half_width / MM, sec.half_height / MM
     depth = (anatomy.skin_thickness + anatomy.fat_thickness) / MM
     h_layer = min(h_far, 1.5 * min(anatomy.skin_thickness, anatomy.fat_thickness) / MM
-                  * min(f, 1.3))
+                  * min(f, 1.6))
     # (1 - normalised radius) * min semi-axis: the depth under the surface (exact at the
     # palmar and dorsal tops, an underestimate at the sides, so the grading starts deeper)
     g = fld.add("MathEval")
@@ -216,7 +216,8 @@ def _structure_boxes(anatomy, f):
         p = poly / MM
         face = np.median(np.linalg.norm(np.diff(np.vstack([p, p[:1]]), axis=0), axis=1))
         width = min(np.ptp(p[:, 0]), np.ptp(p[:, 1]))
-        h = min(H_FAR * f, 1.2 * face, width / 2.5)
+        g = np.sqrt(f)
+        h = min(H_FAR * f, 1.2 * face * g, width / 2.5 * g)
         boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max(), h,
                       (H_FAR * f - h) / GRADING))
     return boxes
