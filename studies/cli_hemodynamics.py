@@ -2,6 +2,64 @@
 synthetic BP-resistance datasets (subcommands registered on the main parser)."""
 from __future__ import annotations
 
+from pathlib import Path
+
+
+def _cmd_gsa(args) -> int:
+    from studies.gsa import write_gsa
+
+    if args.samples < 2:
+        raise ValueError(f"--samples = {args.samples} is outside the allowed range: >= 2")
+    if args.seed < 0:
+        raise ValueError(f"--seed = {args.seed} is outside the allowed range: >= 0")
+    paths = write_gsa(args.analysis, args.samples, Path(args.out), data_dir=args.data_dir,
+                      seed=args.seed, progress=not args.quiet)
+    for kind, path in paths.items():
+        print(f"{kind}: {path}")
+    return 0
+
+
+def _cmd_dataset(args) -> int:
+    from studies.dataset import write_dataset
+
+    paths = write_dataset(source=args.source, variability=args.variability, n=args.n,
+                          out=Path(args.out), data_dir=args.data_dir, seed=args.seed,
+                          figure=None if args.figure is None else Path(args.figure),
+                          progress=not args.quiet)
+    for kind, path in paths.items():
+        print(f"{kind}: {path}")
+    return 0
+
 
 def add_commands(sub) -> None:
     """Register this module's subcommands on ``sub`` (argparse subparsers)."""
+    gsa = sub.add_parser("gsa", help="Sobol (global) and local sensitivity of blood "
+                                     "conductivity or wrist resistance (Supp. Tables 2-3)")
+    gsa.add_argument("analysis", choices=("conductivity", "resistance"))
+    gsa.add_argument("--samples", type=int, default=1024,
+                     help="SALib base sample N; N (D + 2) model evaluations (the paper: "
+                          "100000, i.e. 1.5M for conductivity, 700k for resistance)")
+    gsa.add_argument("--out", required=True, help="output folder (sobol.csv, sobol.png, "
+                                                  "local.nc, local.png, gsa.json)")
+    gsa.add_argument("--data-dir", default=None,
+                     help="folder of WFDB ABP records (default ../shared/data/abp)")
+    gsa.add_argument("--seed", type=int, default=0, help="Sobol' scrambling seed")
+    gsa.add_argument("--quiet", action="store_true", help="no progress bars")
+    gsa.set_defaults(run=_cmd_gsa)
+
+    ds = sub.add_parser("dataset", help="synthetic BP -> resistance dataset (Supp. Disc. "
+                                        "7.1.2), one NetCDF file, and a figure")
+    ds.add_argument("--source", required=True, choices=("abp", "generator"),
+                    help="real ABP beats or generated beats (never mixed)")
+    ds.add_argument("--variability", required=True, choices=("none", "bio"),
+                    help="nominal parameters, or the seven biological-variability "
+                         "parameters drawn per beat (truncated normal)")
+    ds.add_argument("--n", type=int, required=True, help="number of beats")
+    ds.add_argument("--out", required=True, help="output NetCDF file (.nc)")
+    ds.add_argument("--data-dir", default=None,
+                    help="folder of WFDB ABP records (default ../shared/data/abp)")
+    ds.add_argument("--seed", type=int, default=0, help="random seed")
+    ds.add_argument("--figure", default=None,
+                    help="figure path (PNG; default: next to --out, same stem)")
+    ds.add_argument("--quiet", action="store_true", help="no progress bars")
+    ds.set_defaults(run=_cmd_dataset)

@@ -1,0 +1,371 @@
+"""Forward model vectorised over parameter sets: one BP beat and one parameter set per row.
+
+`analytic.forward.ForwardModel` serves one parameter set and many beats (transfer tables and
+the BioZ interpolant are built once per set).  Datasets with biological variability and
+global sensitivity analyses need the opposite: every beat has its own hemodynamic and wrist
+parameters.  `BatchForward` evaluates the same equations for that case, for the paper's
+synthetic set-up (Supp. Disc. 7.1.2): a single elastic radial artery with a no-reflection
+outlet.
+
+Per row (SI units): the pressure beat's mean B0 inflates the radius (Supp. Disc. 4.3); the
+harmonics B_n travel as forward waves e^{-i K_n (z - z_p)} from where the pressure is given
+(z_p) to the nodes of the segment under the watch; the segment-mean radial displacement
+gives the radius a(t), the shear stress on the eq. 20 nodes gives sigma_blood(t)
+(Maxwell-Fricke with orientation and deformation), and the three-layer model of Supp.
+Disc. 5 gives the tetrapolar resistance R(a(t), sigma_blood(t)) for the row's wrist.
+
+``bp_location``: ``"local"`` (default; the paper's 7.1.2 set-up, "resistance at the same
+location as BP": the beat is the pressure at the centre of the segment, which spans
++-L/2 around it) or ``"origin"`` (the beat is the pressure at the radial origin and the
+segment is the distal [L_r - L, L_r], exactly `ForwardModel(tree="single")`; the tests use
+it to check this module against that one).
+
+What makes a row cheap:
+
+* `tube_modes` (the colleagues' dispersion relation) runs on (rows, harmonics) arrays;
+* the radial shear profiles J1(Lambda r/a)/J0(Lambda) depend on the Womersley number alone
+  and are interpolated (4-point Lagrange) from a table in alpha built once;
+* sigma_cv is evaluated in a compiled kernel with per-row blood parameters; the only
+  transcendental part, the geometry factors of eq. 19, is tabulated once in a/b;
+* the artery term of the impedance is summed exactly on a (7 x 7) Chebyshev grid over the
+  row's own (radius, sigma_muscle/sigma_blood) range and interpolated to the samples (the
+  `ArterySeries` idea, per row); the layered part and P(lambda), Q(lambda) are batched over
+  rows with `analytic.layered`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numba
+import numpy as np
+
+from .hemodynamics.conductivity import cross_section_rule, fricke_factors
+from .hemodynamics.parameters import MMHG, VALID_RANGES, HemodynamicParameters
+from .hemodynamics.tube import _j_ratio, inflated_radius, tube_modes
+from .layered import (DEFAULT_QUADRATURE, artery_bessel_terms, artery_transforms,
+                      lambda_rule, primary_unit_potential, reflection_coefficients,
+                      secondary_prefactor)
+from .parameters import LayeredWrist
+
+_MEAN_PRESSURE_RANGE = (1e3, 4e4)   # Pa, as RadialPulseModel.run (catches mm Hg for Pa)
+_ALPHA_STEP = 0.01                  # Womersley-number table spacing
+_M_TABLE = 1 << 14                  # points of the M(a/b) table on [0, 1]
+_CHEB = (6, 6)                      # Chebyshev degrees in radius and in conductivity ratio
+
+HEMO_FIELDS = tuple(f.name for f in dataclasses.fields(HemodynamicParameters))
+WRIST_FIELDS = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness",
+                "fat_thickness", "artery_depth", "artery_offset", "e1", "e2")
+
+
+def _cheb_points(n: int) -> np.ndarray:
+    return np.cos(np.pi * (np.arange(n + 1) + 0.5) / (n + 1))
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def _conductivity_kernel(shear, interp, wf, wz, plasma, hct, ratio0, deform, korient,
+                         table, out):
+    """out[b,t] = sum_mj wf_m wz_j sigma_cv(|sum_k interp[m,k] shear[b,j,k,t]|; row b's blood),
+    eq. 18-20.  shear (n_rows, n_axial, n_radial, n_t); per-row plasma conductivity,
+    hematocrit, rest axis ratio a0/b0, b0/(4 mu_m) and Bitbol k.  ``table`` (2, n + 1) holds
+    q C_r(q) and q (C_b(q) - C_r(q)) on q = a/b uniform in [0, 1] (smooth, unlike C_r), so
+    C = C_r + f (C_b - C_r) = (T1 + f T2) / q with 1/q = (1 + |tau| b0/(4 mu_m))^3 / (a0/b0)."""
+    nb, nz, nr, nt = shear.shape
+    nf = interp.shape[0]
+    nm = table.shape[1] - 1
+    for b in numba.prange(nb):
+        for t in range(nt):
+            out[b, t] = 0.0
+        sp, h, r0, c, k = plasma[b], hct[b], ratio0[b], deform[b], korient[b]
+        scale = sp * (1.0 - h)
+        inv_r0 = 1.0 / r0
+        for j in range(nz):
+            fine = np.dot(interp, shear[b, j])                  # (nf, nt)
+            for m in range(nf):
+                wmj = wf[m] * wz[j] * scale
+                for t in range(nt):
+                    tau = abs(fine[m, t])
+                    ks = k * math.sqrt(tau)
+                    f = ks / (1.0 + ks)
+                    v = 1.0 + tau * c
+                    v3 = v * v * v
+                    x = (r0 / v3) * nm
+                    i = int(x)
+                    if i >= nm:
+                        i = nm - 1
+                    u = x - i
+                    t1 = table[0, i] + u * (table[0, i + 1] - table[0, i])
+                    t2 = table[1, i] + u * (table[1, i + 1] - table[1, i])
+                    cc = (t1 + f * t2) * v3 * inv_r0
+                    out[b, t] += wmj / (1.0 + (cc - 1.0) * h)
+
+
+def _as_rows(name: str, value, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} has shape {arr.shape}; allowed: a scalar or ({n},) "
+                         f"(one value per beat)")
+    return arr
+
+
+def hemodynamic_rows(n: int, values: dict | None = None) -> dict[str, np.ndarray]:
+    """All `HemodynamicParameters` fields as (n,) arrays: ``values`` (scalars or arrays)
+    over the nominal set, each checked against the validity range of that class."""
+    values = dict(values or {})
+    unknown = set(values) - set(HEMO_FIELDS)
+    if unknown:
+        raise ValueError(f"unknown hemodynamic parameter(s) {sorted(unknown)}; allowed: "
+                         f"{list(HEMO_FIELDS)}")
+    nominal = HemodynamicParameters()
+    rows = {}
+    for name in HEMO_FIELDS:
+        v = _as_rows(name, values.get(name, getattr(nominal, name)), n)
+        lo, hi, lo_in, hi_in = VALID_RANGES[name]
+        ok = np.isfinite(v) & ((v >= lo) if lo_in else (v > lo)) & \
+            ((v <= hi) if hi_in else (v < hi))
+        if not ok.all():
+            bad = v[~ok][0]
+            raise ValueError(f"{name} = {bad:g} is outside the allowed range "
+                             f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}")
+        rows[name] = v
+    length = rows["radial_length_base"] * rows["axial_length_scaling"]
+    if np.any(rows["segment_length"] > length):
+        raise ValueError(f"segment_length = {rows['segment_length'].max():g} m is outside the "
+                         f"allowed range (0, radial_length] m")
+    return rows
+
+
+def wrist_rows(n: int, values: dict | None = None) -> dict[str, np.ndarray]:
+    """The `LayeredWrist` fields of the BioZ model (all but artery radius and blood
+    conductivity, which come from the hemodynamics) as (n,) arrays, validated by
+    `LayeredWrist` itself."""
+    values = dict(values or {})
+    unknown = set(values) - set(WRIST_FIELDS)
+    if unknown:
+        raise ValueError(f"unknown wrist parameter(s) {sorted(unknown)}; allowed: "
+                         f"{list(WRIST_FIELDS)}")
+    nominal = LayeredWrist.nominal()
+    rows = {k: _as_rows(k, values.get(k, getattr(nominal, k)), n) for k in WRIST_FIELDS}
+    LayeredWrist(**rows, artery_radius=0.0)           # raises ValueError naming the field
+    return rows
+
+
+class BatchForward:
+    """BP beats -> radius(t), sigma_blood(t), resistance(t), one parameter set per beat.
+
+    ``bp_location``: ``"local"`` or ``"origin"`` (module docstring).  ``n_harmonics``: 50
+    (the paper's N).  ``n_radial``, ``n_axial``, ``n_fine``: the eq. 20 rule (as
+    `RadialPulseModel`).  ``chunk``: rows per block (bounds memory, ~100 MB per 1024).
+    ``orientation`` / ``deformation``: the RBC effects of eq. 19 (switchable as in
+    `control_volume_conductivity`).
+    """
+
+    def __init__(self, bp_location: str = "local", n_harmonics: int = 50, n_radial: int = 16,
+                 n_axial: int = 4, n_fine: int = 96, chunk: int = 1024,
+                 orientation: bool = True, deformation: bool = True,
+                 cheb_degrees: tuple[int, int] = _CHEB):
+        if bp_location not in ("local", "origin"):
+            raise ValueError(f"bp_location = {bp_location!r} is not one of 'local', 'origin'")
+        if not (isinstance(n_harmonics, int) and n_harmonics >= 1):
+            raise ValueError(f"n_harmonics = {n_harmonics!r} is outside the allowed range: "
+                             "integer >= 1")
+        if not (isinstance(chunk, int) and chunk >= 1):
+            raise ValueError(f"chunk = {chunk!r} is outside the allowed range: integer >= 1")
+        self.bp_location = bp_location
+        self.cheb_degrees = tuple(int(d) for d in cheb_degrees)
+        if len(self.cheb_degrees) != 2 or min(self.cheb_degrees) < 1:
+            raise ValueError(f"cheb_degrees = {cheb_degrees!r}; allowed: two integers >= 1")
+        self.n_harmonics = n_harmonics
+        self.chunk = chunk
+        self.orientation, self.deformation = orientation, deformation
+        self.rule = cross_section_rule(n_radial, n_axial, n_fine)
+        q = np.linspace(0.0, 1.0, _M_TABLE + 1)
+        q[0] = 1e-9                                   # q C_r(q) -> 2 / (3 pi) + ..., smooth
+        _, cb, cr = fricke_factors(q)
+        self._table = np.ascontiguousarray(np.stack([q * cr, q * (cb - cr)]))
+        self._alpha_max = 0.0
+        self._shear_table = None
+        self._ensure_alpha(40.0)
+
+    # -- tables -------------------------------------------------------------------------
+    def _ensure_alpha(self, alpha_max: float) -> None:
+        """Table of J1(Lambda x_k) / J0(Lambda), Lambda = i^{3/2} alpha, on alpha in
+        [-2 step, alpha_max + 2 step] (4-point Lagrange needs one node either side)."""
+        if alpha_max <= self._alpha_max:
+            return
+        top = 1.25 * alpha_max
+        alpha = _ALPHA_STEP * (np.arange(int(np.ceil(top / _ALPHA_STEP)) + 5) - 2)
+        lam = np.exp(0.75j * np.pi) * np.where(alpha == 0, 1e-12, np.abs(alpha))
+        lam = lam[:, None]
+        self._shear_table = _j_ratio(1, lam * self.rule.x[None, :], lam)   # (n_alpha, n_r)
+        self._shear_table *= np.sign(np.where(alpha == 0, 1.0, alpha))[:, None]
+        self._alpha_max = float(alpha[-3])
+
+    def _shear_ratio(self, alpha: np.ndarray) -> np.ndarray:
+        """J1(Lambda x_k)/J0(Lambda) for Womersley numbers ``alpha`` (...,) -> (..., n_r)."""
+        self._ensure_alpha(float(alpha.max()))
+        x = alpha / _ALPHA_STEP + 2.0
+        i = np.floor(x).astype(np.int64) - 1
+        t = (x - i)[..., None]
+        w = (-(t - 1) * (t - 2) * (t - 3) / 6, t * (t - 2) * (t - 3) / 2,
+             -t * (t - 1) * (t - 3) / 2, t * (t - 1) * (t - 2) / 6)
+        tab = self._shear_table
+        return sum(wk * tab[i + k] for k, wk in enumerate(w))
+
+    # -- public ------------------------------------------------------------------------
+    def __call__(self, pressure, period, hemodynamics: dict | None = None,
+                 wrist: dict | None = None, resistance: bool = True,
+                 progress: bool = False) -> dict[str, np.ndarray]:
+        """Evaluate rows.  ``pressure`` (n_beats, n_samples) Pa, one period each from its
+        start; ``period`` (s, scalar or (n_beats,)); ``hemodynamics`` / ``wrist``: field ->
+        scalar or (n_beats,) array (`HemodynamicParameters` / `LayeredWrist` field names,
+        unnamed fields nominal).  Returns arrays (n_beats, n_samples): ``radius`` (m),
+        ``sigma_blood`` (S/m), ``resistance`` (ohm, with ``resistance``), ``artery_resistance``
+        (the artery's part of it: resistance minus that of the same wrist without artery) and
+        ``mean_radius`` (n_beats,) (m)."""
+        p = np.asarray(pressure, dtype=float)
+        if p.ndim != 2 or p.shape[1] < 4 or p.shape[0] < 1:
+            raise ValueError(f"pressure has shape {p.shape}; allowed: (n_beats >= 1, "
+                             "n_samples >= 4)")
+        if not np.all(np.isfinite(p)):
+            raise ValueError("pressure must be finite (NaN or inf found)")
+        n, ns = p.shape
+        T = _as_rows("period", period, n)
+        if not np.all(np.isfinite(T) & (T > 0)):
+            raise ValueError(f"period = {T[~(np.isfinite(T) & (T > 0))][0]:g} s is outside "
+                             "the allowed range (0, inf) s")
+        hemo = hemodynamic_rows(n, hemodynamics)
+        wr = wrist_rows(n, wrist) if resistance else None
+        out = {"radius": np.empty((n, ns)), "sigma_blood": np.empty((n, ns)),
+               "mean_radius": np.empty(n)}
+        if resistance:
+            out["resistance"] = np.empty((n, ns))
+            out["artery_resistance"] = np.empty((n, ns))
+        blocks = range(0, n, self.chunk)
+        if progress:
+            from tqdm import tqdm
+            blocks = tqdm(blocks, desc="forward model", unit="block",
+                          total=len(range(0, n, self.chunk)))
+        for s0 in blocks:
+            sl = slice(s0, min(s0 + self.chunk, n))
+            h = {k: v[sl] for k, v in hemo.items()}
+            a, rad, sig = self._hemodynamics(p[sl], T[sl], h)
+            out["mean_radius"][sl], out["radius"][sl], out["sigma_blood"][sl] = a, rad, sig
+            if resistance:
+                layered, artery = self._resistance(rad, sig, {k: v[sl] for k, v in wr.items()})
+                out["resistance"][sl] = layered[:, None] + artery
+                out["artery_resistance"][sl] = artery
+        return out
+
+    # -- hemodynamics ------------------------------------------------------------------
+    def _hemodynamics(self, p, T, h):
+        m, ns = p.shape
+        nh = min(self.n_harmonics, (ns - 1) // 2)
+        c = np.fft.rfft(p, axis=-1) / ns
+        b0 = c[:, 0].real
+        lo, hi = _MEAN_PRESSURE_RANGE
+        if b0.min() < lo or b0.max() > hi:
+            bad = b0.min() if b0.min() < lo else b0.max()
+            raise ValueError(f"mean pressure = {bad:g} Pa is outside the allowed range "
+                             f"[{lo:g}, {hi:g}] Pa ({lo / MMHG:.1f}-{hi / MMHG:.0f} mm Hg); "
+                             f"pass pressures in Pa, not mm Hg")
+        harm = c[:, 1:nh + 1]
+        a_hat = h["radial_radius_base"] * h["radial_length_scaling"]
+        ratio, e, nu = h["wall_thickness_ratio"], h["young_modulus"], h["poisson_ratio"]
+        a = inflated_radius(a_hat, b0, h["reference_mean_pressure"], ratio, e, nu)
+        if np.any(a <= 0):
+            raise ValueError(f"mean pressure = {b0[a <= 0][0]:g} Pa deflates the artery to "
+                             "a radius <= 0 m; allowed: a higher mean pressure or stiffer wall")
+        col = lambda v: v[:, None]                                      # noqa: E731
+        w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
+        modes = tube_modes(w, col(a), col(ratio * a), col(e), col(nu),
+                           col(h["blood_density"]), col(h["wall_density"]),
+                           col(h["blood_viscosity"]))
+        seg = h["segment_length"]
+        if self.bp_location == "origin":
+            length = h["radial_length_base"] * h["axial_length_scaling"]
+            dz = (length - seg)[:, None] + self.rule.z[None, :] * seg[:, None]  # (m, nz)
+        else:
+            dz = (self.rule.z[None, :] - 0.5) * seg[:, None]
+        phase = np.exp(-1j * modes.K[:, None, :] * dz[:, :, None])      # (m, nz, nh)
+        B = harm[:, None, :] * phase                                    # pressure at nodes
+        eta = modes.radial_displacement * np.einsum("j,mjn->mn", self.rule.wz, B)
+
+        def synth(coef, mean):
+            full = np.zeros(coef.shape[:-1] + (ns // 2 + 1,), complex)
+            full[..., 0] = mean
+            full[..., 1:nh + 1] = coef
+            return np.fft.irfft(full, n=ns, axis=-1) * ns
+
+        radius = synth(eta, a)
+        alpha = col(a) * np.sqrt(col(h["blood_density"]) * w / col(h["blood_viscosity"]))
+        pref = (col(h["blood_viscosity"]) * modes.K * modes.Lambda * modes.G
+                / (col(h["blood_density"]) * w * col(a)))
+        tau_unit = pref[..., None] * self._shear_ratio(alpha)           # (m, nh, nr)
+        coef = np.einsum("mnk,mjn->mjkn", tau_unit, B)                  # (m, nz, nr, nh)
+        mean = -h["mean_wall_shear_stress"][:, None, None] * self.rule.x[None, None, :]
+        shear = np.ascontiguousarray(synth(coef, np.broadcast_to(mean, coef.shape[:3])))
+        sigma = np.empty((m, ns))
+        deform = (h["rbc_semi_axis"] / (4 * h["membrane_shear_modulus"]) if self.deformation
+                  else np.zeros(m))
+        korient = h["orientation_constant"] if self.orientation else np.zeros(m)
+        c_ = np.ascontiguousarray
+        _conductivity_kernel(shear, c_(self.rule.interp), c_(self.rule.wf), c_(self.rule.wz),
+                             c_(h["plasma_conductivity"]), c_(h["hematocrit"]),
+                             c_(h["rbc_axis_ratio"]), c_(deform), c_(korient),
+                             self._table, sigma)
+        return a, radius, sigma
+
+    # -- bioimpedance ------------------------------------------------------------------
+    def _resistance(self, radius, sigma, wr):
+        """Tetrapolar resistance of each row's wrist over its radius/sigma series: the
+        layered part (no artery, (m,)) and the artery term (m, n_t), ohm."""
+        s = DEFAULT_QUADRATURE
+        m = radius.shape[0]
+        g1, g2 = reflection_coefficients(wr["sigma_skin"], wr["sigma_fat"], wr["sigma_muscle"])
+        s1, d2, hh, d = (wr["skin_thickness"], wr["fat_thickness"], wr["artery_depth"],
+                         wr["artery_offset"])
+        e1, e2 = wr["e1"], wr["e2"]
+        max_radius = hh - s1 - d2
+        if np.any(radius.max(axis=1) > max_radius * (1 + 1e-12)) or np.any(radius <= 0):
+            bad = np.flatnonzero((radius.max(axis=1) > max_radius * (1 + 1e-12))
+                                 | (radius.min(axis=1) <= 0))[0]
+            raise ValueError(f"artery_radius = {radius[bad].max():g} m is outside the allowed "
+                             f"range (0, {max_radius[bad]:g}] m (artery inside the muscle: "
+                             "artery_depth - skin_thickness - fat_thickness)")
+        rho = np.column_stack([e1, e1 + e2])
+        phi0 = primary_unit_potential(wr["sigma_skin"], g1, g2, s1, d2, rho, s)
+        layered = 2.0 * (phi0[:, 0] - phi0[:, 1])
+        scale = 2.0 * np.hypot(hh, d) - max_radius
+        lam, wl = lambda_rule(scale, float(np.max((e1 + e2) / scale)), s)
+        pp, q = artery_transforms(lam, g1, g2, s1, d2, hh, d, s)
+        cos_diff = np.cos(lam * e1[:, None]) - np.cos(lam * (e1 + e2)[:, None])
+        numer = 2.0 * secondary_prefactor(wr["sigma_skin"], g1, g2)[:, None] * wl * pp ** 2 \
+            * cos_diff                                                  # (m, L)
+        ratio = wr["sigma_muscle"][:, None] / sigma                     # (m, nt)
+        # per-row Chebyshev grid over the row's own ranges
+        da, dr = self.cheb_degrees
+        xa, xr = _cheb_points(da), _cheb_points(dr)
+        a_lo, a_hi = radius.min(axis=1), radius.max(axis=1)
+        r_lo, r_hi = ratio.min(axis=1), ratio.max(axis=1)
+        pad = lambda lo, hi: (np.minimum(lo, hi * (1 - 1e-7)), np.maximum(hi, lo * (1 + 1e-7)))
+        a_lo, a_hi = pad(a_lo, a_hi)
+        r_lo, r_hi = pad(r_lo, r_hi)
+        na = 0.5 * (a_hi + a_lo)[:, None] + 0.5 * (a_hi - a_lo)[:, None] * xa[None, :]
+        nr = 0.5 * (r_hi + r_lo)[:, None] + 0.5 * (r_hi - r_lo)[:, None] * xr[None, :]
+        k0, rt = artery_bessel_terms(lam[:, None, :], na[:, :, None])  # (m, deg+1, L)
+        den = (k0 + q[:, None, :])[:, :, None, :] + nr[:, None, :, None] * rt[:, :, None, :]
+        vals = np.sum(numer[:, None, None, :] / den, axis=-1)           # (m, da+1, dr+1)
+        ta = np.polynomial.chebyshev.chebvander(xa, da)
+        tr = np.polynomial.chebyshev.chebvander(xr, dr)
+        coef = (2.0 / (da + 1)) * (2.0 / (dr + 1)) * np.einsum("ia,mij,jb->mab", ta, vals, tr)
+        coef[:, 0, :] *= 0.5
+        coef[:, :, 0] *= 0.5
+        ua = (2 * radius - (a_hi + a_lo)[:, None]) / (a_hi - a_lo)[:, None]
+        ur = (2 * ratio - (r_hi + r_lo)[:, None]) / (r_hi - r_lo)[:, None]
+        va = np.polynomial.chebyshev.chebvander(ua, da)                 # (m, nt, da+1)
+        vr = np.polynomial.chebyshev.chebvander(ur, dr)
+        zs = np.einsum("mta,mab,mtb->mt", va, coef, vr)
+        return layered, zs
