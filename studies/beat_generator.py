@@ -42,10 +42,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
-from .abp import BPM, MMHG, N_RESAMPLED
+from analytic.hemodynamics.parameters import TABLE1_HEART_RATE  # noqa: F401 (Hz, Table 1)
 
-#: Supp. Table 1 heart rate: nominal, minimum, maximum (Hz)
-TABLE1_HEART_RATE = (81.8 * BPM, 52.5 * BPM, 132.1 * BPM)
+from .abp import BPM, MMHG, N_RESAMPLED
 
 REFERENCE = ("three-Gaussian pulse decomposition (Baruch et al. 2011; Rubins 2008), LVET from "
              "Weissler et al. 1968")

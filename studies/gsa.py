@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,7 +46,7 @@ import pandas as pd
 import xarray as xr
 
 from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward
-from analytic.hemodynamics.parameters import TABLE1_HEMO_RANGES
+from analytic.hemodynamics.parameters import TABLE1_HEART_RATE, TABLE1_HEMO_RANGES
 from analytic.parameters import TABLE1_RANGES
 
 from .outputs import write_atomically
@@ -77,8 +76,7 @@ def _wrist(name, label):
     return Parameter(name, label, nom, lo, hi)
 
 
-_HR = tuple(w / (2 * math.pi) for w in TABLE1_HEMO_RANGES["angular_frequency"])
-HEART_RATE = Parameter("heart_rate", "Heart rate", _HR[0], min(_HR[1:]), max(_HR[1:]))
+HEART_RATE = Parameter("heart_rate", "Heart rate", *TABLE1_HEART_RATE)
 BP = Parameter("bp", "Radial blood pressure", 0.5, 0.0, 1.0)
 
 #: Supplementary Table 2 (blood conductivity), in its order

@@ -66,6 +66,11 @@ TABLE1_HEMO_RANGES: dict[str, tuple[float, float, float]] = {
     "st_stiffness_exponent": (-2.25, -2.25, -2.25),
 }
 
+#: Supplementary Table 1 heart rate (nominal, minimum, maximum) in Hz: the angular-frequency
+#: row above divided by 2 pi (81.8, 52.5, 132.1 bpm), for samplers of the period.
+TABLE1_HEART_RATE: tuple[float, float, float] = tuple(
+    w / (2 * math.pi) for w in TABLE1_HEMO_RANGES["angular_frequency"])
+
 #: What the equations accept: field -> (low, high, low inclusive, high inclusive).
 VALID_RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "radial_length_scaling": (0.0, math.inf, False, False),

@@ -1,0 +1,308 @@
+"""Synthetic BP -> wrist resistance datasets (Supp. Disc. 7.1.2, hybrid experimental-synthetic).
+
+Beats come from one source, never mixed: real ABP beats (``source='abp'``,
+`studies.abp.load_beats` inside the 7.1.2 windows 90 < SBP < 140, 60 < DBP < 90 mm Hg,
+40 < HR < 200 bpm; sampled uniformly without replacement) or generated beats
+(``source='generator'``, `studies.beat_generator.generate_beats`).  Each beat goes through
+the forward model of the paper's synthetic set-up (`analytic.batch_forward.BatchForward`:
+single elastic radial artery, no-reflection outlet, resistance at the same location as the
+BP), with
+
+* ``variability='none'``: every parameter nominal (Supp. Table 1); the period is the beat's;
+* ``variability='bio'``: the seven biological-variability parameters of 7.1.2 (`BIO_PARAMETERS`:
+  radial artery radius, wall Young's modulus, hematocrit, heart rate, radial mean wall
+  shear stress, SAT thickness, skin conductivity) drawn per beat from a normal distribution
+  with mean at the nominal value and sd such that three sd leave the Table 1 range,
+  rejection-sampled into the range (`studies.beat_generator.truncated_normal`); the heart
+  rate sets the period of the (resampled) beat.  When more beats are asked for than the
+  source holds, beats are reused, each time with new parameters (the paper's five
+  repetitions of its 100k beats); with ``'none'`` that would duplicate rows and is an error.
+
+Quality: beats that are not finite, flat (max = min) or whose mean pressure is not arterial
+are skipped and counted (``attrs['counts']``, with the ABP loader's own per-rule counts);
+results are checked to be finite before anything is written.  Outputs: one NetCDF file
+(written to a temporary file and renamed) and a figure in the style of Supp. Fig. 18.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward
+from analytic.hemodynamics.parameters import (MMHG, TABLE1_HEART_RATE, TABLE1_HEMO_RANGES)
+from analytic.parameters import TABLE1_RANGES
+
+from .beat_generator import truncated_normal
+from .outputs import write_atomically
+
+SOURCES = ("abp", "generator")
+VARIABILITIES = ("none", "bio")
+_MEAN_PRESSURE = (1e3, 4e4)         # Pa, what the forward model accepts (7.5-300 mm Hg)
+
+
+@dataclass(frozen=True)
+class BioParameter:
+    """A biological-variability parameter: model field (or ``heart_rate``, Hz), unit, and
+    the Table 1 (nominal, minimum, maximum) in SI units."""
+
+    name: str
+    units: str
+    nominal: float
+    low: float
+    high: float
+
+    @property
+    def sd(self) -> float:
+        """sd of the 7.1.2 rule: three of them leave the range from the nominal value."""
+        return max(self.nominal - self.low, self.high - self.nominal) / 3.0
+
+
+def _bio(name, units, table):
+    return BioParameter(name, units, *table[name])
+
+
+#: Supp. Disc. 7.1.2, in its order (Table 1 ranges)
+BIO_PARAMETERS: tuple[BioParameter, ...] = (
+    _bio("radial_radius_base", "m", TABLE1_HEMO_RANGES),
+    _bio("young_modulus", "Pa", TABLE1_HEMO_RANGES),
+    _bio("hematocrit", "1", TABLE1_HEMO_RANGES),
+    BioParameter("heart_rate", "Hz", *TABLE1_HEART_RATE),
+    _bio("mean_wall_shear_stress", "Pa", TABLE1_HEMO_RANGES),
+    _bio("fat_thickness", "m", TABLE1_RANGES),
+    _bio("sigma_skin", "S/m", TABLE1_RANGES),
+)
+
+
+def _check_int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} = {value!r} is outside the allowed range: integer >= {low}")
+    return int(value)
+
+
+def _source_beats(source: str, n: int, data_dir, seed: int, variability: str,
+                  beats: xr.Dataset | None):
+    """(pressure (n, n_s) Pa, period (n,), labels, info): the beats the dataset uses."""
+    rng = np.random.default_rng([seed, 1])
+    if source == "abp":
+        if beats is None:
+            from .abp import PAPER_WINDOWS, load_beats
+            try:
+                beats = load_beats(data_dir, windows=PAPER_WINDOWS)
+            except FileNotFoundError as exc:
+                raise ValueError(str(exc)) from None
+    else:
+        if beats is None:
+            from .beat_generator import generate_beats
+            beats = generate_beats(n, seed=seed)
+    got = set(np.unique(beats["source"].values).tolist()) if beats.sizes["beat"] else set()
+    if source == "generator" and got - {"generator"}:
+        raise ValueError(f"source = 'generator' but the beats are labelled {sorted(got)}; "
+                         "real and generated beats are never mixed")
+    if source == "abp" and "generator" in got:
+        raise ValueError("source = 'abp' but some beats are labelled 'generator'; real and "
+                         "generated beats are never mixed")
+    p = np.asarray(beats["pressure"].values, dtype=float)
+    T = np.asarray(beats["period"].values, dtype=float)
+    skipped = {}
+    finite = np.isfinite(p).all(axis=1) & np.isfinite(T) & (T > 0)
+    skipped["not_finite"] = int((~finite).sum())
+    flat = finite & (np.ptp(np.where(finite[:, None], p, 0.0), axis=1) <= 0)
+    skipped["flat"] = int(flat.sum())
+    mean = np.where(finite, p.mean(axis=1, where=np.isfinite(p)), np.nan)
+    arterial = finite & ~flat & (mean >= _MEAN_PRESSURE[0]) & (mean <= _MEAN_PRESSURE[1])
+    skipped["mean_pressure_not_arterial"] = int((finite & ~flat & ~arterial).sum())
+    usable = np.flatnonzero(arterial)
+    if usable.size == 0:
+        raise ValueError(f"source = {source!r} has no usable beats (skipped: {skipped})")
+    if n <= usable.size:
+        pick = np.sort(rng.choice(usable, n, replace=False))
+    elif variability == "bio":
+        reps = -(-n // usable.size)
+        pick = np.concatenate([rng.permutation(usable) for _ in range(reps)])[:n]
+    else:
+        raise ValueError(f"n = {n} is outside the allowed range: <= {usable.size} usable "
+                         f"{source} beats with variability 'none' (more would duplicate "
+                         "rows); use variability 'bio' to reuse beats with new parameters")
+    labels = {k: beats[k].values[pick].astype(str) for k in ("subject", "record", "source")}
+    labels["beat_index"] = pick
+    info = {"source_beats": int(beats.sizes["beat"]), "usable_beats": int(usable.size),
+            "skipped": skipped, "reused_beats": int(n - np.unique(pick).size),
+            "beats_data_dir": str(beats.attrs.get("data_dir", "")),
+            "beats_title": str(beats.attrs.get("title", "")),
+            "beats_counts_per_source": beats.attrs.get("counts_per_source", ""),
+            "beats_windows": beats.attrs.get("windows", ""),
+            "beats_seed": beats.attrs.get("seed", "")}
+    if "report_csv" in beats.attrs:
+        import io
+
+        import pandas as pd
+        rep = pd.read_csv(io.StringIO(beats.attrs["report_csv"]))
+        info["abp_rejected"] = {c: int(rep[c].sum()) for c in rep.columns
+                                if c.startswith("reject_") or c in ("realign_failed",)}
+        info["abp_records_by_status"] = rep["status"].value_counts().to_dict()
+    return p[pick], T[pick], labels, info
+
+
+def draw_parameters(variability: str, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The seven 7.1.2 parameters per beat: nominal (``'none'``) or truncated normal
+    (``'bio'``); returns name -> (n,) array in SI units."""
+    if variability not in VARIABILITIES:
+        raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
+    out = {}
+    for p in BIO_PARAMETERS:
+        if variability == "none":
+            out[p.name] = np.full(n, p.nominal)
+        else:
+            out[p.name] = truncated_normal(p.nominal, p.low, p.high, n, rng)
+        if np.any(out[p.name] < p.low) or np.any(out[p.name] > p.high):
+            raise ValueError(f"{p.name} drawn outside its Table 1 range [{p.low:g}, "
+                             f"{p.high:g}]")
+    return out
+
+
+def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int = 0,
+                 beats: xr.Dataset | None = None, forward: BatchForward | None = None,
+                 progress: bool = False) -> xr.Dataset:
+    """The dataset as an xarray Dataset (see module docstring); ``beats`` overrides the
+    source's own loading (a Dataset in `load_beats` layout, labelled by ``source``)."""
+    if source not in SOURCES:
+        raise ValueError(f"source = {source!r} is not one of {SOURCES}")
+    if variability not in VARIABILITIES:
+        raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
+    n = _check_int("n", n, 1)
+    seed = _check_int("seed", seed, 0)
+    t0 = time.perf_counter()
+    p, T, labels, info = _source_beats(source, n, data_dir, seed, variability, beats)
+    rng = np.random.default_rng([seed, 2])
+    drawn = draw_parameters(variability, n, rng)
+    period = 1.0 / drawn["heart_rate"] if variability == "bio" else T
+    hemo = {k: v for k, v in drawn.items() if k in HEMO_FIELDS}
+    wrist = {k: v for k, v in drawn.items() if k in WRIST_FIELDS}
+    forward = forward or BatchForward("local")
+    t1 = time.perf_counter()
+    out = forward(p, period, hemo, wrist, progress=progress)
+    model_seconds = time.perf_counter() - t1
+    r = out["resistance"]
+    ok = np.isfinite(r).all(axis=1) & np.isfinite(out["sigma_blood"]).all(axis=1)
+    info["skipped"]["nonfinite_output"] = int((~ok).sum())
+    if not ok.all():                                   # never expected; never silent
+        keep = np.flatnonzero(ok)
+        p, period, r = p[keep], period[keep], r[keep]
+        drawn = {k: v[keep] for k, v in drawn.items()}
+        labels = {k: v[keep] for k, v in labels.items()}
+        out = {k: v[keep] for k, v in out.items()}
+    m = r.shape[0]
+    ns = p.shape[1]
+    units = {b.name: b.units for b in BIO_PARAMETERS}
+    data = {
+        "bp": (("beat", "phase"), p, {"units": "Pa", "long_name": "radial blood pressure"}),
+        "resistance": (("beat", "phase"), r, {"units": "ohm",
+                                              "long_name": "wrist surface resistance"}),
+        "period": ("beat", period, {"units": "s"}),
+        "sbp": ("beat", p.max(axis=1), {"units": "Pa"}),
+        "dbp": ("beat", p.min(axis=1), {"units": "Pa"}),
+        "mean_radius": ("beat", out["mean_radius"], {"units": "m",
+                                                     "long_name": "inflated mean radius"}),
+        "beat_index": ("beat", labels["beat_index"],
+                       {"long_name": "index of the beat in its source"}),
+    }
+    for k, v in drawn.items():
+        data[k] = ("beat", v, {"units": units[k], "long_name": f"{k} (drawn: {variability})"})
+    ds = xr.Dataset(data, coords={
+        "phase": ("phase", np.arange(ns) / ns, {"units": "1", "long_name": "t / period"}),
+        "subject": ("beat", labels["subject"]), "record": ("beat", labels["record"]),
+        "source": ("beat", labels["source"])})
+    try:
+        from importlib.metadata import version
+        pkg = version("wrist-bioz")
+    except Exception:
+        pkg = "unknown"
+    counts = {"requested": n, "written": m, **info}
+    inputs = {"source": source, "variability": variability, "n": n, "seed": seed,
+              "data_dir": None if data_dir is None else str(data_dir),
+              "model": "analytic.batch_forward.BatchForward",
+              "bp_location": forward.bp_location, "n_harmonics": forward.n_harmonics,
+              "bio_parameters": [dict(vars(b), sd=b.sd) for b in BIO_PARAMETERS]}
+    ds.attrs.update(
+        title=f"synthetic BP -> resistance dataset (source {source}, variability "
+              f"{variability})",
+        inputs=json.dumps(inputs), counts=json.dumps(counts, default=str),
+        data_dir=info["beats_data_dir"], package_version=pkg,
+        seconds=time.perf_counter() - t0, model_seconds=model_seconds,
+        created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    assert not any(np.isnan(ds[v].values).any() for v in ds.data_vars
+                   if ds[v].dtype.kind == "f"), "NaN in a dataset"
+    return ds
+
+
+def plot_dataset(ds: xr.Dataset, path: Path, seed: int = 0, n_overlay: int = 1000) -> None:
+    """Supp. Fig. 18 style: (a) five random beats, BP and synthetic resistance, each min-max
+    normalised; (b) up to ``n_overlay`` overlaid normalised beats and their mean (dotted)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(seed)
+    m = ds.sizes["beat"]
+    norm = lambda y: (y - y.min(axis=-1, keepdims=True)) / np.ptp(y, axis=-1, keepdims=True)  # noqa: E731
+    bp, r = norm(ds["bp"].values), norm(ds["resistance"].values)
+    phase = ds["phase"].values
+    five = rng.choice(m, min(5, m), replace=False)
+    many = rng.choice(m, min(n_overlay, m), replace=False)
+    fig = plt.figure(figsize=(15, 6.5))
+    gs = fig.add_gridspec(2, 5, height_ratios=[1, 1.3])
+    for i, b in enumerate(five):
+        ax = fig.add_subplot(gs[0, i])
+        ax.plot(phase, bp[b], "k", lw=1.2, label="BP (real)" if ds["source"].values[b] !=
+                "generator" else "BP (generated)")
+        ax.plot(phase, r[b], "tab:blue", lw=1.2, label="resistance (synthetic)")
+        ax.set_title(f"{ds['record'].values[b]}\nT = {float(ds['period'][b]):.2f} s",
+                     fontsize=7)
+        ax.tick_params(labelsize=7)
+        if i == 0:
+            ax.set_ylabel("min-max normalised")
+            ax.legend(fontsize=6, loc="lower right")
+    for j, (y, name, color) in enumerate(((bp, "BP", "0.3"), (r, "synthetic resistance",
+                                                              "tab:blue"))):
+        ax = fig.add_subplot(gs[1, 0:2] if j == 0 else gs[1, 2:5])
+        ax.plot(phase, y[many].T, color=color, lw=0.3, alpha=0.15)
+        ax.plot(phase, y[many].mean(axis=0), "r:", lw=2.0, label="mean")
+        ax.set_title(f"{many.size} overlaid {name} periods", fontsize=9)
+        ax.set_xlabel("t / period")
+        ax.legend(fontsize=7)
+    fig.suptitle(ds.attrs.get("title", ""), fontsize=10)
+    fig.tight_layout()
+    write_atomically(path, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
+    plt.close(fig)
+
+
+def write_dataset(source: str, variability: str, n: int, out, data_dir=None, seed: int = 0,
+                  figure=None, progress: bool = True) -> dict[str, Path]:
+    """Build the dataset and write ``out`` (NetCDF, atomically) and its figure (PNG; default
+    next to ``out`` with the same stem).  Inputs are validated before any work."""
+    out = Path(out)
+    if out.suffix != ".nc":
+        raise ValueError(f"out = {str(out)!r} must end in .nc (NetCDF)")
+    if not out.parent.is_dir():
+        raise ValueError(f"out = {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    fig_path = out.with_suffix(".png") if figure is None else Path(figure)
+    if fig_path.suffix != ".png":
+        raise ValueError(f"figure = {str(fig_path)!r} must end in .png")
+    if not fig_path.parent.is_dir():
+        raise ValueError(f"figure = {str(fig_path)!r}: folder does not exist")
+    if source not in SOURCES:
+        raise ValueError(f"source = {source!r} is not one of {SOURCES}")
+    if variability not in VARIABILITIES:
+        raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
+    _check_int("n", n, 1)
+    _check_int("seed", seed, 0)
+    ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, progress=progress)
+    write_atomically(out, lambda tmp: ds.to_netcdf(tmp))
+    plot_dataset(ds, fig_path, seed=seed)
+    return {"dataset": out, "figure": fig_path}
