@@ -225,7 +225,10 @@ def load_bp_beats(data_dir=None) -> xr.Dataset:
     """The BP data set of the analyses: real ABP beats inside the Supp. Disc. 7.1.2 windows."""
     from .abp import PAPER_WINDOWS, load_beats
 
-    ds = load_beats(data_dir, windows=PAPER_WINDOWS)
+    try:
+        ds = load_beats(data_dir, windows=PAPER_WINDOWS)
+    except FileNotFoundError as exc:
+        raise ValueError(str(exc)) from None
     if ds.sizes["beat"] == 0:
         raise ValueError(f"data_dir = {ds.attrs.get('data_dir')!r} holds no ABP beats inside "
                          "the 7.1.2 windows; allowed: a folder of WFDB ABP records")
