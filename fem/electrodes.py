@@ -150,6 +150,7 @@ class ElectrodeSystem:
         keep[pin] = 0.0
         mask = sp.diags(keep)
         a = (mask @ a @ mask + sp.csr_matrix(([1.0], ([pin], [pin])), shape=a.shape)).tocsr()
+        a.eliminate_zeros()          # explicit zeros of the masked row/column break AMG
         b[pin] = 0
         return a, b
 
@@ -175,14 +176,27 @@ class ElectrodeSystem:
             for name, current in d.items():
                 b[self.unknown_of[name], j] += current
         a, b = self._ground(a, b, drives)
-        x, info = solve(a, b, tol=tol, method=method, coarse_space=self.coarse_space())
+        pc_matrix = None
+        if np.iscomplexobj(a.data):
+            # precondition with the modulus of the admittivities: where the displacement
+            # current dominates (dry skin at 50 kHz: omega eps / sigma ~ 11) the real part
+            # alone would see a near insulator
+            pc_matrix, _ = self._ground(self.matrix({t: abs(complex(g)) for t, g in
+                                                     gamma.items()}, far_field_order),
+                                        np.zeros_like(b.real), drives)
+            if np.iscomplexobj(pc_matrix.data):          # complex contact impedances
+                pc_matrix = pc_matrix.real.tocsr()
+        x, info = solve(a, b, tol=tol, method=method, coarse_space=self.coarse_space(),
+                        pc_matrix=pc_matrix)
         self.info = info
         return [ElectrodeSolution(self, d, x[:, j]) for j, d in enumerate(drives)]
 
     def transfer_impedances(self, gamma: dict, configurations, far_field_order=None,
                             tol: float = 1e-10, method: str = "auto") -> np.ndarray:
         """Z = (U(V+) - U(V-)) / I for each (I+, I-, V+, V-) configuration (ohm), with unit
-        current from I+ to I-; configurations sharing a drive pair share its solve.  A
+        current from I+ to I-; configurations sharing a drive pair share its solve, and
+        when there are more drive pairs than driven electrodes less one, the solves of
+        unit currents to one reference electrode are combined instead.  A
         two-terminal configuration (V+, V- = I+, I-) needs patch electrodes: the potential
         of a driven point electrode is infinite."""
         configurations = [tuple(c) for c in configurations]
@@ -194,11 +208,25 @@ class ElectrodeSystem:
                 raise ValueError(f"configuration {c}: point electrode(s) {sorted(driven_points)}"
                                  f" both drive and sense; use patch electrodes")
         pairs = list(dict.fromkeys((c[0], c[1]) for c in configurations))
-        solutions = self.solve(gamma, [{p: 1.0, m: -1.0} for p, m in pairs],
-                               far_field_order, tol, method)
-        by_pair = dict(zip(pairs, solutions))
-        return np.array([by_pair[(c[0], c[1])].electrode_potential(c[2])
-                         - by_pair[(c[0], c[1])].electrode_potential(c[3])
+        driven = list(dict.fromkeys(e for p in pairs for e in p))
+        if len(driven) - 1 < len(pairs):
+            # fewer solves by linearity: unit currents from each driven electrode to one
+            # reference span every drive pair, U(p -> m) = U(p -> ref) - U(m -> ref)
+            ref, rest = driven[-1], driven[:-1]
+            basis = dict(zip(rest, self.solve(gamma, [{e: 1.0, ref: -1.0} for e in rest],
+                                              far_field_order, tol, method)))
+
+            def potential(pair, name):
+                p, m = pair
+                return ((basis[p].electrode_potential(name) if p != ref else 0.0)
+                        - (basis[m].electrode_potential(name) if m != ref else 0.0))
+        else:
+            by_pair = dict(zip(pairs, self.solve(gamma, [{p: 1.0, m: -1.0} for p, m in pairs],
+                                                 far_field_order, tol, method)))
+
+            def potential(pair, name):
+                return by_pair[pair].electrode_potential(name)
+        return np.array([potential((c[0], c[1]), c[2]) - potential((c[0], c[1]), c[3])
                          for c in configurations])
 
 

@@ -44,7 +44,8 @@ class LinearSolver:
     prolongation (n, n_c), e.g. P1 -> P2, for the two-level p-multigrid preconditioner."""
 
     def __init__(self, a, method: str = "auto", tol: float = 1e-10, maxiter: int = 2000,
-                 preconditioner_from: "LinearSolver | None" = None, coarse_space=None):
+                 preconditioner_from: "LinearSolver | None" = None, coarse_space=None,
+                 pc_matrix=None):
         if method not in ("auto", "direct", "amg"):
             raise ValueError(f"method = {method!r}: allowed 'auto', 'direct', 'amg'")
         self.a = a.tocsr()
@@ -61,7 +62,8 @@ class LinearSolver:
         if preconditioner_from is not None:
             self._pc = preconditioner_from._pc
         else:
-            real_part = self.a.real.tocsr() if self.is_complex else self.a
+            real_part = (sp.csr_matrix(pc_matrix) if pc_matrix is not None else
+                         self.a.real.tocsr() if self.is_complex else self.a)
             self._pc = (_amg(real_part) if coarse_space is None
                         else _two_level(real_part, sp.csr_matrix(coarse_space)))
 
@@ -109,6 +111,8 @@ class LinearSolver:
 
 def _amg(a):
     import pyamg
+    a = a.tocsr(copy=True)
+    a.eliminate_zeros()          # explicit zeros (a grounded row, exact cancellations)
     ml = pyamg.smoothed_aggregation_solver(a, symmetry="hermitian", max_coarse=500)
     return ml.aspreconditioner(cycle="V")
 
@@ -131,6 +135,9 @@ def _two_level(a, prolong, sweeps: int = 2):
 
 
 def solve(a, b, tol: float = 1e-10, maxiter: int = 2000, method: str = "auto",
-          coarse_space=None):
-    """Solve A x = b for one (n,) or several (n, m) right-hand sides; returns (x, info)."""
-    return LinearSolver(a, method, tol, maxiter, coarse_space=coarse_space).solve(b)
+          coarse_space=None, pc_matrix=None):
+    """Solve A x = b for one (n,) or several (n, m) right-hand sides; returns (x, info).
+    ``pc_matrix``: the real SPD matrix the AMG preconditioner is built from (default the
+    real part of A)."""
+    return LinearSolver(a, method, tol, maxiter, coarse_space=coarse_space,
+                        pc_matrix=pc_matrix).solve(b)

@@ -11,9 +11,11 @@ inner 18 mm, separated by 2.5 mm gaps along u and v; 392 mm^2 in total.  Sectors
 going around the ring: E1 (distal, radial side), E2 (distal, ulnar), E3 (proximal, ulnar),
 E4 (proximal, radial).  The six drive/sense configurations inject current through two
 sectors and sense on the other two: a-d the adjacent pairs (E1-E2, E2-E3, E3-E4, E4-E1; the
-sense electrode next to I+ is V+), e and f the opposite pairs (E1-E3, E2-E4).  The paper's
-figures (Supp. Figs. 5-8) show the pairs but not their names in text, so this labelling
-is ours: a and c are the distal and proximal pairs (mirror images along the forearm).
+sense electrode next to I+ is V+), e and f the opposite pairs (E1-E3, E2-E4; f senses
+E1 - E3).  The paper's figures (Supp. Figs. 5-8) show the pairs but not their names in text,
+so this labelling is ours.  By reciprocity (drive and sense pairs exchanged) a = c, b = d and
+e = f exactly for any anatomy; the paper's Sim4Life values differ within these pairs by
+2-15 %, a measure of their numerical error.
 """
 from __future__ import annotations
 
@@ -156,6 +158,13 @@ def disc(name, cu, cv, radius) -> Electrode:
     return Electrode(name, (half1, half2))
 
 
+#: (I+, I-, V+, V-) of the six smartwatch configurations (see the module docstring)
+SMARTWATCH_CONFIGURATIONS = {
+    "a": ("E1", "E2", "E4", "E3"), "b": ("E2", "E3", "E1", "E4"),
+    "c": ("E3", "E4", "E2", "E1"), "d": ("E4", "E1", "E3", "E2"),
+    "e": ("E1", "E3", "E2", "E4"), "f": ("E2", "E4", "E1", "E3")}
+
+
 def smartwatch(anatomy: WristAnatomy, offset: float = 0.0, outer_diameter: float = 30 * MM,
                inner_diameter: float = 18 * MM, gap: float = 2.5 * MM,
                contact_impedance: dict | None = None) -> Montage:
@@ -169,10 +178,8 @@ def smartwatch(anatomy: WristAnatomy, offset: float = 0.0, outer_diameter: float
     signs = {"E1": (1, 1), "E2": (1, -1), "E3": (-1, -1), "E4": (-1, 1)}
     electrodes = tuple(quarter_annulus(n, su, sv, inner_diameter / 2, outer_diameter / 2,
                                        gap / 2) for n, (su, sv) in signs.items())
-    configs = {"a": ("E1", "E2", "E4", "E3"), "b": ("E2", "E3", "E1", "E4"),
-               "c": ("E3", "E4", "E2", "E1"), "d": ("E4", "E1", "E3", "E2"),
-               "e": ("E1", "E3", "E2", "E4"), "f": ("E2", "E4", "E3", "E1")}
-    m = Montage("smartwatch", electrodes, configs, _centre(anatomy, offset),
+    m = Montage("smartwatch", electrodes, dict(SMARTWATCH_CONFIGURATIONS),
+                _centre(anatomy, offset),
                 dict(contact_impedance or {}))
     m.check_on_skin(anatomy)
     return m

@@ -76,8 +76,8 @@ def _frequency(frequency) -> np.ndarray:
     f = np.asarray(frequency, dtype=float)
     lo, hi = FREQUENCY_RANGE
     if not np.all(np.isfinite(f)) or np.any(f < lo) or np.any(f > hi):
-        bad = f[~(np.isfinite(f) & (f >= lo) & (f <= hi))].ravel()[0]
-        raise ValueError(f"frequency = {bad!r} Hz: allowed range {lo:g} to {hi:g} Hz "
+        bad = float(f[~(np.isfinite(f) & (f >= lo) & (f <= hi))].ravel()[0])
+        raise ValueError(f"frequency = {bad:g} Hz: allowed range {lo:g} to {hi:g} Hz "
                          f"(the range of Gabriel's fits)")
     return f
 

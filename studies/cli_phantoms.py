@@ -2,6 +2,100 @@
 impedances (subcommands registered on the main parser)."""
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
+MM = 1e-3
+
+
+def _phantom_inputs(args):
+    """Anatomy, montage and checked options, all validated before any meshing."""
+    from phantoms import montage as montages
+    from phantoms import presets, tissues
+
+    anatomy = presets.load(args.phantom)
+    options = {}
+    if getattr(args, "offset_mm", None):
+        options["offset"] = args.offset_mm * MM
+    layout = montages.montage(args.montage, anatomy, **options)
+    if getattr(args, "frequency", None) is not None:
+        tissues.admittivity("muscle", args.frequency)          # range check
+    return anatomy, layout
+
+
+def _resolution(args) -> str:
+    return "quick" if getattr(args, "quick", False) else args.resolution
+
+
+def _cmd_phantom(args) -> int:
+    from phantoms.picture import render_phantom, write_mesh
+    from phantoms.wrist import build_wrist, resolution_factor
+
+    out = Path(args.out)
+    if out.suffix not in (".msh", ".vtu", ".vtk", ".xdmf"):
+        raise ValueError(f"--out {out}: allowed suffixes .msh, .vtu, .vtk, .xdmf")
+    resolution_factor(_resolution(args))
+    anatomy, layout = _phantom_inputs(args)
+    phantom = build_wrist(anatomy, layout, _resolution(args))
+    write_mesh(phantom, out)
+    picture = render_phantom(phantom, out.with_suffix(".png"))
+    info = phantom.info
+    print(f"mesh: {out} ({info['tetrahedra']} tetrahedra, {info['vertices']} vertices, "
+          f"min quality {info['min_quality']:.3f}, {info['total_s']:.1f} s)")
+    print(f"picture: {picture}")
+    return 0
+
+
+def _cmd_impedance(args) -> int:
+    from phantoms.wrist import build_wrist, resolution_factor
+    from studies.phantom_impedance import phantom_impedances
+
+    resolution_factor(_resolution(args))
+    anatomy, layout = _phantom_inputs(args)
+    configs = list(layout.configurations) if args.config == "all" else [args.config]
+    for c in configs:
+        layout.configuration(c)
+    phantom = build_wrist(anatomy, layout, _resolution(args))
+    z = phantom_impedances(phantom, args.frequency, configs, order=args.order)
+    if args.json:
+        print(json.dumps({c: {"R": v.real, "X": v.imag} for c, v in z.items()}))
+    else:
+        print(f"{args.phantom}, {args.montage}, {args.frequency:g} Hz "
+              f"({phantom.info['tetrahedra']} tetrahedra, P{args.order})")
+        for c, v in z.items():
+            print(f"  {c}: R = {v.real:.3f} ohm, X = {v.imag:.3f} ohm")
+    return 0
+
 
 def add_commands(sub) -> None:
     """Register this module's subcommands on ``sub`` (argparse subparsers)."""
+    from phantoms import montage as montages
+    from phantoms import presets
+
+    def common(p):
+        p.add_argument("--montage", default="smartwatch",
+                       help=f"electrode layout: {', '.join(montages.names())}")
+        p.add_argument("--offset-mm", type=float, default=0.0,
+                       help="lateral shift of the electrodes along the skin (mm)")
+        p.add_argument("--resolution", default="default", help="quick, default or fine")
+        p.add_argument("--quick", action="store_true", help="same as --resolution quick")
+
+    phantom = sub.add_parser("phantom", help="mesh a wrist preset with a montage; writes the "
+                                             "mesh and a PNG picture")
+    phantom.add_argument("phantom", help=f"preset ({', '.join(presets.names())}) or a "
+                                         f".toml file")
+    phantom.add_argument("--out", required=True, help="mesh file (.msh, .vtu); the picture "
+                                                      "goes beside it as .png")
+    common(phantom)
+    phantom.set_defaults(run=_cmd_phantom)
+
+    imp = sub.add_parser("impedance", help="FEM impedance R + iX of a preset's montage")
+    imp.add_argument("--phantom", required=True, help="preset name or .toml file")
+    imp.add_argument("--config", default="a", help="configuration name or 'all'")
+    imp.add_argument("--frequency", type=float, default=50e3, help="Hz (default 50e3)")
+    imp.add_argument("--order", type=int, default=2, choices=(1, 2),
+                     help="Lagrange element order (default 2)")
+    imp.add_argument("--json", action="store_true", help='one object {"a": {"R": .., '
+                                                         '"X": ..}, ...} on stdout')
+    common(imp)
+    imp.set_defaults(run=_cmd_impedance)
