@@ -1,0 +1,220 @@
+"""Tissue database, parametric wrist anatomy, montages and the meshed phantom."""
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from phantoms import montage, presets, tissues
+from phantoms.anatomy import MM, Artery, Round, WristAnatomy, equal_area_polygon
+
+SHARED_TISSUES = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "tissues"
+EPS0 = 8.8541878128e-12
+
+
+# ---------------------------------------------------------------- tissues
+
+def test_paper_50khz_conductivities_to_the_printed_digits():
+    """Supplementary Table 1 (IT'IS v4.1): blood 0.7, skin 2.73e-4, SAT 4.327e-2,
+    muscle 0.3518 S/m."""
+    sigma = {t: tissues.properties(t, 50e3)[0] for t in ("blood", "skin", "fat", "muscle")}
+    assert round(sigma["blood"], 1) == 0.7
+    assert float(f"{sigma['skin']:.3g}") == 2.73e-4
+    assert float(f"{sigma['fat']:.4g}") == 4.327e-2
+    assert float(f"{sigma['muscle']:.4g}") == 0.3518
+
+
+def _shared_rows():
+    path = SHARED_TISSUES / "gabriel1996_cole_cole.csv"
+    if not path.is_file():
+        pytest.skip("shared tissue data not available")
+    return {r["tissue"]: r for r in csv.DictReader(open(path))}
+
+
+def _independent_gamma(row, f):
+    """The Cole-Cole formula of the shared NOTES.md, written out here from the shared table."""
+    w = 2 * np.pi * f
+    eps = float(row["ef"]) + 0j
+    for n, unit in zip("1234", (1e-12, 1e-9, 1e-6, 1e-3)):
+        tau = float(row[f"tau{n}_" + {"1": "ps", "2": "ns", "3": "us", "4": "ms"}[n]]) * unit
+        eps += float(row[f"del{n}"]) / (1 + (1j * w * tau) ** (1 - float(row[f"alf{n}"])))
+    eps += float(row["sig"]) / (1j * w * EPS0)
+    return 1j * w * EPS0 * eps
+
+
+def test_every_tissue_matches_the_shared_table_and_its_50khz_values():
+    rows = _shared_rows()
+    published = {r["tissue"]: r for r in csv.DictReader(open(SHARED_TISSUES /
+                                                             "properties_50kHz.csv"))}
+    f = np.logspace(3, 6, 25)
+    for name in tissues.names():
+        entry = tissues.cole_cole(name).gabriel_entry
+        np.testing.assert_allclose(tissues.admittivity(name, f), _independent_gamma(
+            rows[entry], f), rtol=1e-12)
+        sigma, eps_r = tissues.properties(name, 50e3)
+        assert sigma == pytest.approx(float(published[entry]["sigma_S_per_m"]), rel=1e-5)
+        assert eps_r == pytest.approx(float(published[entry]["eps_r"]), rel=1e-5)
+
+
+def test_conductivity_is_smooth_and_monotone_from_1khz_to_1mhz():
+    f = np.logspace(3, 6, 200)
+    for name in tissues.names():
+        sigma, eps_r = tissues.properties(name, f)
+        assert np.all(np.diff(sigma) > 0), name
+        assert np.all(np.diff(eps_r) < 0), name
+        # smooth: log-log slopes change little between neighbouring points
+        slope = np.diff(np.log(sigma)) / np.diff(np.log(f))
+        assert np.max(np.abs(np.diff(slope))) < 0.05, name
+
+
+def test_overrides_change_the_conductivity_and_keep_the_permittivity():
+    g0 = tissues.admittivity("blood", 50e3)
+    g1 = tissues.admittivity("blood", 50e3, overrides={"blood": 0.9})
+    assert g1.real == 0.9 and g1.imag == g0.imag
+    gamma = tissues.admittivities({"radial_artery": "blood", "vein": "blood"}, 50e3,
+                                  {"radial_artery": 0.5})
+    assert gamma["radial_artery"].real == 0.5
+    assert gamma["vein"].real == pytest.approx(g0.real)
+
+
+@pytest.mark.parametrize("call, text", [
+    (lambda: tissues.admittivity("bone", 50e3), "tissue = 'bone'"),
+    (lambda: tissues.admittivity("skin", 1.0), "frequency = 1 Hz"),
+    (lambda: tissues.admittivity("blood", 5e4, {"blood": -1}), "overrides['blood']"),
+])
+def test_bad_tissue_input_names_the_field(call, text):
+    with pytest.raises(ValueError, match=text.replace("[", r"\[").replace("(", r"\(")):
+        call()
+
+
+# ---------------------------------------------------------------- anatomy
+
+def test_equal_area_polygons_keep_the_ellipse_area():
+    for a, b in ((1e-3, 1e-3), (0.45e-3, 0.45e-3), (10e-3, 6e-3)):
+        p = equal_area_polygon(0.0, 0.0, a, b, "bone" if a > 5e-3 else "round")
+        area = 0.5 * abs(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+        assert area == pytest.approx(np.pi * a * b, rel=1e-12)
+
+
+def test_presets_are_listed_and_load():
+    assert set(presets.names()) >= {"female-26-bmi22", "female-26-bmi30", "male-84-bmi20",
+                                    "male-37-bmi29"}
+    ella = presets.load("female-26-bmi22")
+    assert ella.meta["stands_in_for"] == "ViP 3.1 Ella" and ella.meta["bmi"] == 21.6
+    assert ella.section.half_width > ella.section.half_height
+    # Ramanujan's perimeter of the section is the circumference
+    a, b = ella.section.half_width, ella.section.half_height
+    perimeter = quad(lambda t: np.hypot(a * np.sin(t), b * np.cos(t)), 0, 2 * np.pi)[0]
+    assert perimeter == pytest.approx(ella.circumference, rel=1e-6)
+
+
+def _base(**changes):
+    kw = dict(circumference=150 * MM, aspect_ratio=0.7, length=100 * MM,
+              skin_thickness=1.5 * MM, fat_thickness=1.0 * MM,
+              arteries=(Artery("radial_artery", 11 * MM, 4.1 * MM, 1.05 * MM),))
+    kw.update(changes)
+    return WristAnatomy(**kw)
+
+
+def test_bad_anatomy_is_refused_before_meshing():
+    _base()
+    with pytest.raises(ValueError, match="radial_artery is not inside the muscle"):
+        _base(arteries=(Artery("radial_artery", 11 * MM, 2.0 * MM, 1.05 * MM),))
+    with pytest.raises(ValueError, match="overlap"):
+        _base(tendons=(Round("t1", 11.5 * MM, 13.0 * MM, 1.0 * MM),))
+    with pytest.raises(ValueError, match="skin_thickness = 9 mm"):
+        _base(skin_thickness=9 * MM)
+    with pytest.raises(ValueError, match="unknown; allowed"):
+        presets.load("female-99")
+
+
+def test_a_user_preset_file_loads_and_is_validated(tmp_path):
+    text = (presets.PRESET_DIR / "female-26-bmi22.toml").read_text()
+    good = tmp_path / "mine.toml"
+    good.write_text(text.replace("fat_thickness_mm = 1.0", "fat_thickness_mm = 1.1"))
+    assert presets.load(good).fat_thickness == pytest.approx(1.1 * MM)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("depth_mm = 4.1", "depth_mm = 2.0"))
+    with pytest.raises(ValueError, match="radial_artery is not inside the muscle"):
+        presets.load(bad)
+
+
+# ---------------------------------------------------------------- montages
+
+def _sector_area(r_in, r_out, g):
+    """Area of {r_in <= rho <= r_out, u >= g, v >= g} by direct integration."""
+    def part(r):
+        return quad(lambda u: np.sqrt(r * r - u * u) - g, g, np.sqrt(r * r - g * g))[0]
+    return part(r_out) - part(r_in)
+
+
+def test_smartwatch_ring_has_the_paper_area():
+    ring = montage.smartwatch(presets.load("female-26-bmi22"))
+    exact = _sector_area(9e-3, 15e-3, 1.25e-3)
+    for e in ring.electrodes:
+        assert e.area == pytest.approx(exact, rel=1e-3)     # 33-point arcs: chord deficit
+    assert 4 * exact == pytest.approx(392e-6, rel=2e-3)      # paper: 392 mm^2 in total
+
+
+def test_montage_that_leaves_the_skin_is_refused():
+    ella = presets.load("female-26-bmi22")
+    with pytest.raises(ValueError, match="leaves the palmar skin"):
+        montage.smartwatch(ella, offset=40 * MM)
+    with pytest.raises(ValueError, match="unknown; allowed"):
+        montage.montage("ring", ella)
+    with pytest.raises(ValueError, match="reaches x"):
+        montage.linear_array(presets.load("female-26-bmi22", length_mm=40))
+
+
+# ---------------------------------------------------------------- the meshed phantom
+
+@pytest.fixture(scope="module")
+def ella_quick():
+    from phantoms.wrist import build_wrist
+    ella = presets.load("female-26-bmi22")
+    return build_wrist(ella, montage.smartwatch(ella), "quick")
+
+
+def test_meshed_volumes_and_electrode_areas_match_the_cad(ella_quick):
+    ph = ella_quick
+    meshed = ph.mesh_volumes()
+    assert set(meshed) == set(ph.cad_volumes)
+    for region, v in ph.cad_volumes.items():
+        assert meshed[region] == pytest.approx(v, rel=1e-2), region
+    # the artery polygon keeps the anatomical cross-section pi r^2 exactly
+    r = ph.anatomy.artery("radial_artery").radius
+    assert ph.cad_volumes["radial_artery"] == pytest.approx(np.pi * r * r * ph.anatomy.length,
+                                                            rel=1e-9)
+    from fem.assemble import TissueOperators
+    from fem.electrodes import ElectrodeSystem
+    system = ElectrodeSystem(TissueOperators(ph.tmesh, order=1))
+    total = sum(system.patch_area.values())
+    assert total == pytest.approx(4 * _sector_area(9e-3, 15e-3, 1.25e-3), rel=1e-2)
+    assert ph.info["min_quality"] > 0.01
+
+
+def test_smartwatch_impedances_obey_reciprocity_and_the_paper_pattern(ella_quick):
+    from studies.phantom_impedance import phantom_impedances
+    z = phantom_impedances(ella_quick, 50e3, order=1, tol=1e-10)
+    # reciprocity (drive and sense exchanged): exact for the discrete problem too
+    for p, q in (("a", "c"), ("b", "d"), ("e", "f")):
+        assert abs(z[p] - z[q]) < 1e-6 * abs(z[p])
+    # the paper's pattern: adjacent pairs large with negative reactance, opposite much smaller
+    for c in "abcd":
+        assert z[c].imag < 0 and abs(z[c]) > 2 * abs(z["e"])
+
+
+def test_exported_mesh_reads_back_as_a_user_phantom(ella_quick, tmp_path):
+    from phantoms.picture import write_mesh
+    from phantoms.user_mesh import phantom_from_mesh
+    from studies.phantom_impedance import phantom_impedances
+    path = write_mesh(ella_quick, tmp_path / "ella.msh")
+    user = phantom_from_mesh(path, region_tissue={"radial_artery": "blood",
+                                                  "ulnar_artery": "blood", "vein": "blood"})
+    assert user.tmesh.mesh.t.shape == ella_quick.tmesh.mesh.t.shape
+    z_user = phantom_impedances(user, 50e3, ["a"], order=1, tol=1e-10)["a"]
+    z_preset = phantom_impedances(ella_quick, 50e3, ["a"], order=1, tol=1e-10)["a"]
+    assert abs(z_user - z_preset) < 1e-7 * abs(z_preset)
+    with pytest.raises(ValueError, match="not a tissue"):
+        phantom_from_mesh(path)
