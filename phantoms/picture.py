@@ -48,10 +48,11 @@ def render_phantom(phantom, path, window=(1400, 900)) -> Path:
     for i, (name, pos) in enumerate(tmesh.electrodes.items()):
         plotter.add_mesh(pv.Sphere(radius=0.8, center=pos * 1e3),
                          color=palette[i % len(palette)], label=f"electrode {name}")
-    plotter.add_legend(bcolor="white", size=(0.22, 0.5), face="rectangle")
+    plotter.add_legend(bcolor="white", size=(0.16, 0.42), face="rectangle", loc="upper left")
     plotter.show_axes()
-    plotter.camera_position = [(-60.0, 95.0, 150.0), (0.0, 5.0, 0.0), (0.0, 0.0, 1.0)]
-    plotter.camera.zoom(1.15)
+    # from the palmar side, slightly radial and distal, forearm axis upright in the image
+    plotter.camera_position = [(-35.0, 75.0, 140.0), (0.0, 3.0, 0.0), (1.0, 0.0, 0.0)]
+    plotter.camera.zoom(0.8)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".part.png")
     plotter.screenshot(str(tmp))
