@@ -13,7 +13,7 @@ def _cmd_gsa(args) -> int:
     if args.seed < 0:
         raise ValueError(f"--seed = {args.seed} is outside the allowed range: >= 0")
     paths = write_gsa(args.analysis, args.samples, Path(args.out), data_dir=args.data_dir,
-                      seed=args.seed, progress=not args.quiet)
+                      seed=args.seed, progress=not args.quiet, bp_location=args.bp_location)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -25,7 +25,7 @@ def _cmd_dataset(args) -> int:
     paths = write_dataset(source=args.source, variability=args.variability, n=args.n,
                           out=Path(args.out), data_dir=args.data_dir, seed=args.seed,
                           figure=None if args.figure is None else Path(args.figure),
-                          progress=not args.quiet)
+                          progress=not args.quiet, bp_location=args.bp_location)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -44,6 +44,9 @@ def add_commands(sub) -> None:
     gsa.add_argument("--data-dir", default=None,
                      help="folder of WFDB ABP records (default ../shared/data/abp)")
     gsa.add_argument("--seed", type=int, default=0, help="Sobol' scrambling seed")
+    gsa.add_argument("--bp-location", default="local", choices=("local", "origin"),
+                     help="where the beat is the pressure: at the watch (default, Supp. "
+                          "Disc. 7.1.2) or at the radial origin 21 cm upstream")
     gsa.add_argument("--quiet", action="store_true", help="no progress bars")
     gsa.set_defaults(run=_cmd_gsa)
 
@@ -61,5 +64,8 @@ def add_commands(sub) -> None:
     ds.add_argument("--seed", type=int, default=0, help="random seed")
     ds.add_argument("--figure", default=None,
                     help="figure path (PNG; default: next to --out, same stem)")
+    ds.add_argument("--bp-location", default="local", choices=("local", "origin"),
+                     help="where the beat is the pressure: at the watch (default, Supp. "
+                          "Disc. 7.1.2) or at the radial origin 21 cm upstream")
     ds.add_argument("--quiet", action="store_true", help="no progress bars")
     ds.set_defaults(run=_cmd_dataset)

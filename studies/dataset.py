@@ -283,7 +283,8 @@ def plot_dataset(ds: xr.Dataset, path: Path, seed: int = 0, n_overlay: int = 100
 
 
 def write_dataset(source: str, variability: str, n: int, out, data_dir=None, seed: int = 0,
-                  figure=None, progress: bool = True) -> dict[str, Path]:
+                  figure=None, progress: bool = True, bp_location: str = "local"
+                  ) -> dict[str, Path]:
     """Build the dataset and write ``out`` (NetCDF, atomically) and its figure (PNG; default
     next to ``out`` with the same stem).  Inputs are validated before any work."""
     out = Path(out)
@@ -302,7 +303,9 @@ def write_dataset(source: str, variability: str, n: int, out, data_dir=None, see
         raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
     _check_int("n", n, 1)
     _check_int("seed", seed, 0)
-    ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, progress=progress)
+    forward = BatchForward(bp_location)
+    ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, forward=forward,
+                      progress=progress)
     write_atomically(out, lambda tmp: ds.to_netcdf(tmp))
     plot_dataset(ds, fig_path, seed=seed)
     return {"dataset": out, "figure": fig_path}

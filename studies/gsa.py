@@ -350,13 +350,13 @@ def plot_sobol(table: pd.DataFrame, parameters, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_local(ds: xr.Dataset, variable: str, path: Path) -> None:
-    """Waveforms at min / nominal / max, one panel per parameter."""
+def plot_local(ds: xr.Dataset, variable: str, path: Path, names=None) -> None:
+    """Waveforms at min / nominal / max, one panel per parameter (``names``: default all)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = list(ds["parameter"].values)
+    names = list(ds["parameter"].values) if names is None else list(names)
     ncol = 5
     nrow = int(np.ceil(len(names) / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.5 * nrow), sharex=True)
@@ -379,9 +379,9 @@ def plot_local(ds: xr.Dataset, variable: str, path: Path) -> None:
 
 
 def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
-              progress: bool = True) -> dict[str, Path]:
+              progress: bool = True, bp_location: str = "local") -> dict[str, Path]:
     """Run the ``kind`` analysis and write DIR/sobol.csv, sobol.png, local.nc, local.png and
-    gsa.json (provenance).  Returns the paths."""
+    gsa.json (provenance).  ``bp_location``: see `BatchForward`.  Returns the paths."""
     if kind not in ANALYSES:
         raise ValueError(f"analysis = {kind!r} is not one of {sorted(ANALYSES)}")
     if not (isinstance(samples, (int, np.integer)) and samples >= 2):
@@ -389,8 +389,8 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out = {str(out)!r} exists and is not a folder")
+    forward = BatchForward(bp_location)
     beats = load_bp_beats(data_dir)
-    forward = BatchForward()
     table, info = run_gsa(kind, samples, beats, seed=seed, progress=progress, forward=forward)
     local = local_sensitivity(beats, forward)
     out.mkdir(parents=True, exist_ok=True)
@@ -411,8 +411,11 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
                 created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     local.attrs.update(provenance=json.dumps(info, default=str))
     write_atomically(paths["local_nc"], lambda tmp: local.to_netcdf(tmp))
-    plot_local(local, "sigma_blood" if kind == "conductivity" else "resistance",
-               paths["local_png"])
+    if kind == "conductivity":                 # the wrist does not change the blood
+        plot_local(local, "sigma_blood", paths["local_png"],
+                   [k for k in local["parameter"].values if k not in WRIST_FIELDS])
+    else:
+        plot_local(local, "resistance", paths["local_png"])
     write_atomically(paths["provenance"],
                      lambda tmp: Path(tmp).write_text(json.dumps(info, indent=1, default=str)))
     return paths
