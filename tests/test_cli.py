@@ -79,3 +79,21 @@ def test_validate_quick_writes_all_outputs(tmp_path):
     ds = xr.open_dataset(out / "validation.nc")
     assert ds.sizes["row"] == len(rows)
     assert (out / "validation.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_phantom_commands_refuse_bad_input_with_one_line(tmp_path, capsys):
+    from studies.cli import main
+    cases = [["impedance", "--phantom", "female-99"],
+             ["impedance", "--phantom", "female-26-bmi22", "--config", "z"],
+             ["impedance", "--phantom", "female-26-bmi22", "--offset-mm", "40"],
+             ["impedance", "--phantom", "female-26-bmi22", "--frequency", "1"],
+             ["phantom", "female-26-bmi22", "--out", str(tmp_path / "x.txt")],
+             ["phantom", "female-26-bmi22", "--resolution", "coarse",
+              "--out", str(tmp_path / "x.msh")]]
+    for argv in cases:
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("wrist-bioz: error: "), err
+    assert list(tmp_path.iterdir()) == []
