@@ -251,8 +251,16 @@ class BatchForward:
         for s0 in blocks:
             sl = slice(s0, min(s0 + self.chunk, n))
             h = {k: v[sl] for k, v in hemo.items()}
-            a, rad, sig = self._hemodynamics(p[sl], T[sl], h)
-            out["mean_radius"][sl], out["radius"][sl], out["sigma_blood"][sl] = a, rad, sig
+            # rows with the same beat, period and hemodynamics are evaluated once (Saltelli
+            # designs repeat them: every wrist-parameter column of the resistance analysis)
+            key = np.column_stack([p[sl], T[sl]] + [h[k] for k in HEMO_FIELDS])
+            _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+            inv = inv.ravel()
+            a, rad, sig = self._hemodynamics(p[sl][first], T[sl][first],
+                                             {k: v[first] for k, v in h.items()})
+            out["mean_radius"][sl], out["radius"][sl], out["sigma_blood"][sl] = \
+                a[inv], rad[inv], sig[inv]
+            rad, sig = rad[inv], sig[inv]
             if resistance:
                 layered, artery = self._resistance(rad, sig, {k: v[sl] for k, v in wr.items()})
                 out["resistance"][sl] = layered[:, None] + artery
@@ -323,11 +331,7 @@ class BatchForward:
         """Tetrapolar resistance of each row's wrist over its radius/sigma series: the
         layered part (no artery, (m,)) and the artery term (m, n_t), ohm."""
         s = DEFAULT_QUADRATURE
-        m = radius.shape[0]
-        g1, g2 = reflection_coefficients(wr["sigma_skin"], wr["sigma_fat"], wr["sigma_muscle"])
-        s1, d2, hh, d = (wr["skin_thickness"], wr["fat_thickness"], wr["artery_depth"],
-                         wr["artery_offset"])
-        e1, e2 = wr["e1"], wr["e2"]
+        s1, d2, hh = wr["skin_thickness"], wr["fat_thickness"], wr["artery_depth"]
         max_radius = hh - s1 - d2
         if np.any(radius.max(axis=1) > max_radius * (1 + 1e-12)) or np.any(radius <= 0):
             bad = np.flatnonzero((radius.max(axis=1) > max_radius * (1 + 1e-12))
@@ -335,15 +339,26 @@ class BatchForward:
             raise ValueError(f"artery_radius = {radius[bad].max():g} m is outside the allowed "
                              f"range (0, {max_radius[bad]:g}] m (artery inside the muscle: "
                              "artery_depth - skin_thickness - fat_thickness)")
+        # everything but the radius/conductivity series depends on the geometry only:
+        # computed once per distinct geometry
+        key = np.column_stack([wr[k] for k in WRIST_FIELDS])
+        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        inv = inv.ravel()
+        g = {k: v[first] for k, v in wr.items()}
+        g1, g2 = reflection_coefficients(g["sigma_skin"], g["sigma_fat"], g["sigma_muscle"])
+        e1, e2 = g["e1"], g["e2"]
         rho = np.column_stack([e1, e1 + e2])
-        phi0 = primary_unit_potential(wr["sigma_skin"], g1, g2, s1, d2, rho, s)
+        phi0 = primary_unit_potential(g["sigma_skin"], g1, g2, g["skin_thickness"],
+                                      g["fat_thickness"], rho, s)
         layered = 2.0 * (phi0[:, 0] - phi0[:, 1])
-        scale = 2.0 * np.hypot(hh, d) - max_radius
+        scale = 2.0 * np.hypot(g["artery_depth"], g["artery_offset"]) - max_radius[first]
         lam, wl = lambda_rule(scale, float(np.max((e1 + e2) / scale)), s)
-        pp, q = artery_transforms(lam, g1, g2, s1, d2, hh, d, s)
+        pp, q = artery_transforms(lam, g1, g2, g["skin_thickness"], g["fat_thickness"],
+                                  g["artery_depth"], g["artery_offset"], s)
         cos_diff = np.cos(lam * e1[:, None]) - np.cos(lam * (e1 + e2)[:, None])
-        numer = 2.0 * secondary_prefactor(wr["sigma_skin"], g1, g2)[:, None] * wl * pp ** 2 \
-            * cos_diff                                                  # (m, L)
+        numer = 2.0 * secondary_prefactor(g["sigma_skin"], g1, g2)[:, None] * wl * pp ** 2 \
+            * cos_diff                                                  # (G, L)
+        layered, lam, q, numer = layered[inv], lam[inv], q[inv], numer[inv]
         ratio = wr["sigma_muscle"][:, None] / sigma                     # (m, nt)
         # per-row Chebyshev grid over the row's own ranges
         da, dr = self.cheb_degrees
