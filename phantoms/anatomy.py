@@ -258,10 +258,10 @@ class WristAnatomy:
                                      f"out of the wrist; allowed: depth - radius >= "
                                      f"skin_thickness + {MIN_GAP / MM:g} mm")
             elif not muscle.inside(poly, MIN_GAP).all():
+                depth = (self.skin_thickness + self.fat_thickness) / MM
                 raise ValueError(f"{name} is not inside the muscle: it must lie at least "
                                  f"{MIN_GAP / MM:g} mm inside the fat's inner boundary "
-                                 f"(skin + fat = {(self.skin_thickness + self.fat_thickness) / MM:g}"
-                                 f" mm under the surface)")
+                                 f"(skin + fat = {depth:g} mm under the surface)")
         items = list(polys.items())
         for i, (ni, pi) in enumerate(items):
             for nj, pj in items[i + 1:]:

@@ -99,7 +99,6 @@ class Montage:
     def check_on_skin(self, anatomy: WristAnatomy) -> None:
         """ValueError unless every electrode lies on the skin, clear of the cut ends, and
         the layout spans less than a quarter of the circumference."""
-        sec = anatomy.section
         perimeter = anatomy.circumference
         for e in self.electrodes:
             uv = np.atleast_2d(e.point) if e.is_point else e.outline()
@@ -115,7 +114,6 @@ class Montage:
                                  f"palmar skin (arc length {np.max(np.abs(s)) / MM:.3g} mm "
                                  f"from the palmar top; allowed within "
                                  f"{perimeter / 4 / MM:.3g} mm, a quarter circumference)")
-        del sec
 
 
 def _arc(cu, cv, radius, a0, a1, n=_ARC_POINTS) -> np.ndarray:

@@ -85,7 +85,7 @@ def _polygon_face(occ, polygon_mm, length):
     return occ.addPlaneSurface([occ.addCurveLoop(lines)])
 
 
-def _lateral_face(gmsh, volume, section, length):
+def _lateral_face(gmsh, volume):
     """The skin solid's outer lateral face: the largest of its faces (the outer surface
     has more area than the inner one)."""
     faces = [t for _, t in gmsh.model.getBoundary([(3, volume)], oriented=False)]
@@ -224,8 +224,9 @@ def _structure_boxes(anatomy, f):
 
 
 def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
-                threads: int = 0) -> WristPhantom:
-    """Mesh ``anatomy`` with ``montage``'s electrodes (validated before any meshing)."""
+                verbose: bool = False) -> WristPhantom:
+    """Mesh ``anatomy`` with ``montage``'s electrodes (validated before any meshing);
+    ``verbose`` shows gmsh's log."""
     import gmsh
 
     from fem.io import read_mesh
@@ -238,8 +239,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     sec = anatomy.section
     gmsh.initialize(interruptible=False)
     try:
-        gmsh.option.setNumber("General.Terminal", 1 if __import__("os").environ.get("WRIST_GMSH_VERBOSE") else 0)
-        gmsh.option.setNumber("General.NumThreads", threads)
+        gmsh.option.setNumber("General.Terminal", int(verbose))
         occ = gmsh.model.occ
         gmsh.model.add("wrist")
         # the cross-section at x = -L/2 as overlapping faces, in priority order: later
@@ -266,7 +266,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
             region_volumes.setdefault(owner[face], []).append(vol)
         occ.synchronize()
         (skin_volume,) = region_volumes["skin"]
-        skin_face = _lateral_face(gmsh, skin_volume, sec, L)
+        skin_face = _lateral_face(gmsh, skin_volume)
         patches, points = _electrode_entities(gmsh, occ, anatomy, montage, skin_face)
         tools = [(2, t) for t in patches.values()] + [(0, t) for t in points.values()]
         # split the skin's outer face along the electrodes (only the skin solid changes;
@@ -306,8 +306,6 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
                   (anatomy.fat_thickness, region_volumes["fat"])]
         _size_fields(gmsh, anatomy, montage, f, _structure_boxes(anatomy, f), layers)
         t1 = time.perf_counter()
-        gmsh.model.mesh.generate(2)
-        t15 = time.perf_counter()
         gmsh.model.mesh.generate(3)
         t2 = time.perf_counter()
 
@@ -316,18 +314,11 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         index[node_tags.astype(np.int64)] = np.arange(node_tags.size)
         xyz = coords.reshape(-1, 3) * MM
         cells, cell_tags = [], []
-        for k, region in tags.items():
-            for v in gmsh.model.getEntitiesForPhysicalGroup(3, k):
-                _, _, nodes = gmsh.model.mesh.getElements(3, v)
-                tets = index[nodes[0].astype(np.int64)].reshape(-1, 4)
-                cells.append(("tetra", tets))
-                cell_tags.append(np.full(len(tets), k))
-        for k, name in surf_tags.items():
-            for s in gmsh.model.getEntitiesForPhysicalGroup(2, k):
-                _, _, nodes = gmsh.model.mesh.getElements(2, s)
-                tris = index[nodes[0].astype(np.int64)].reshape(-1, 3)
-                cells.append(("triangle", tris))
-                cell_tags.append(np.full(len(tris), k))
+        for groups, dim, kind in ((tags, 3, "tetra"), (surf_tags, 2, "triangle")):
+            for k in groups:
+                for block in _group_elements(gmsh, dim, k, index):
+                    cells.append((kind, block))
+                    cell_tags.append(np.full(len(block), k))
         point_xyz = {}
         for name, t in points.items():
             ptag = electrode_faces[name][0]
@@ -339,11 +330,18 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     tmesh = read_mesh(mesh, tissues=tags, surfaces=surf_tags, tag_key="tag",
                       electrodes=point_xyz)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
-            "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2), "surface_s": round(t15 - t1, 2),
+            "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
             "total_s": round(time.perf_counter() - t0, 2), "resolution": f,
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)
+
+
+def _group_elements(gmsh, dim, group, index):
+    """Connectivity blocks (zero-based node indices) of physical group ``group``."""
+    for entity in gmsh.model.getEntitiesForPhysicalGroup(dim, group):
+        _, _, nodes = gmsh.model.mesh.getElements(dim, entity)
+        yield index[nodes[0].astype(np.int64)].reshape(-1, dim + 1)
 
 
 def tet_quality(p: np.ndarray, t: np.ndarray) -> np.ndarray:
