@@ -25,7 +25,8 @@ def _cmd_dataset(args) -> int:
     paths = write_dataset(source=args.source, variability=args.variability, n=args.n,
                           out=Path(args.out), data_dir=args.data_dir, seed=args.seed,
                           figure=None if args.figure is None else Path(args.figure),
-                          progress=not args.quiet, bp_location=args.bp_location)
+                          progress=not args.quiet, bp_location=args.bp_location,
+                          vary=None if args.vary is None else args.vary.split(","))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -62,6 +63,11 @@ def add_commands(sub) -> None:
     ds.add_argument("--data-dir", default=None,
                     help="folder of WFDB ABP records (default ../shared/data/abp)")
     ds.add_argument("--seed", type=int, default=0, help="random seed")
+    ds.add_argument("--vary", default=None,
+                    help="with --variability bio: comma-separated subset of radial_radius_base,"
+                         "young_modulus,hematocrit,heart_rate,mean_wall_shear_stress,"
+                         "fat_thickness,sigma_skin to draw (others nominal, period nominal "
+                         "unless heart_rate): the paper's one-parameter test sets")
     ds.add_argument("--figure", default=None,
                     help="figure path (PNG; default: next to --out, same stem)")
     ds.add_argument("--bp-location", default="local", choices=("local", "origin"),

@@ -149,14 +149,30 @@ def _source_beats(source: str, n: int, data_dir, seed: int, variability: str,
     return p[pick], T[pick], labels, info
 
 
-def draw_parameters(variability: str, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+def _check_vary(variability: str, vary) -> tuple[str, ...] | None:
+    if vary is None:
+        return None
+    names = tuple(vary)
+    known = [p.name for p in BIO_PARAMETERS]
+    bad = [v for v in names if v not in known]
+    if bad or not names:
+        raise ValueError(f"vary = {list(names)!r}; allowed: one or more of {known}")
+    if variability != "bio":
+        raise ValueError("vary is allowed only with variability 'bio'")
+    return names
+
+
+def draw_parameters(variability: str, n: int, rng: np.random.Generator,
+                    vary=None) -> dict[str, np.ndarray]:
     """The seven 7.1.2 parameters per beat: nominal (``'none'``) or truncated normal
-    (``'bio'``); returns name -> (n,) array in SI units."""
+    (``'bio'``; with ``vary`` only those names, the others nominal: the paper's
+    one-parameter test sets); returns name -> (n,) array in SI units."""
     if variability not in VARIABILITIES:
         raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
+    vary = _check_vary(variability, vary)
     out = {}
     for p in BIO_PARAMETERS:
-        if variability == "none":
+        if variability == "none" or (vary is not None and p.name not in vary):
             out[p.name] = np.full(n, p.nominal)
         else:
             out[p.name] = truncated_normal(p.nominal, p.low, p.high, n, rng)
@@ -168,19 +184,23 @@ def draw_parameters(variability: str, n: int, rng: np.random.Generator) -> dict[
 
 def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int = 0,
                  beats: xr.Dataset | None = None, forward: BatchForward | None = None,
-                 progress: bool = False) -> xr.Dataset:
+                 progress: bool = False, vary=None) -> xr.Dataset:
     """The dataset as an xarray Dataset (see module docstring); ``beats`` overrides the
-    source's own loading (a Dataset in `load_beats` layout, labelled by ``source``)."""
+    source's own loading (a Dataset in `load_beats` layout, labelled by ``source``).
+    ``vary`` (with 'bio'): draw only these `BIO_PARAMETERS`, the others nominal,
+    "including the period/heart rate" (7.1.2's seven one-parameter test sets: the period
+    is 1 / nominal heart rate unless ``heart_rate`` is varied)."""
     if source not in SOURCES:
         raise ValueError(f"source = {source!r} is not one of {SOURCES}")
     if variability not in VARIABILITIES:
         raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
     n = _check_int("n", n, 1)
     seed = _check_int("seed", seed, 0)
+    vary = _check_vary(variability, vary)
     t0 = time.perf_counter()
     p, T, labels, info = _source_beats(source, n, data_dir, seed, variability, beats)
     rng = np.random.default_rng([seed, 2])
-    drawn = draw_parameters(variability, n, rng)
+    drawn = draw_parameters(variability, n, rng, vary)
     period = 1.0 / drawn["heart_rate"] if variability == "bio" else T
     hemo = {k: v for k, v in drawn.items() if k in HEMO_FIELDS}
     wrist = {k: v for k, v in drawn.items() if k in WRIST_FIELDS}
@@ -225,6 +245,7 @@ def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int
         pkg = "unknown"
     counts = {"requested": n, "written": m, **info}
     inputs = {"source": source, "variability": variability, "n": n, "seed": seed,
+              "vary": None if vary is None else list(vary),
               "data_dir": None if data_dir is None else str(data_dir),
               "model": "analytic.batch_forward.BatchForward",
               "bp_location": forward.bp_location, "n_harmonics": forward.n_harmonics,
@@ -283,8 +304,8 @@ def plot_dataset(ds: xr.Dataset, path: Path, seed: int = 0, n_overlay: int = 100
 
 
 def write_dataset(source: str, variability: str, n: int, out, data_dir=None, seed: int = 0,
-                  figure=None, progress: bool = True, bp_location: str = "local"
-                  ) -> dict[str, Path]:
+                  figure=None, progress: bool = True, bp_location: str = "local",
+                  vary=None) -> dict[str, Path]:
     """Build the dataset and write ``out`` (NetCDF, atomically) and its figure (PNG; default
     next to ``out`` with the same stem).  Inputs are validated before any work."""
     out = Path(out)
@@ -303,9 +324,10 @@ def write_dataset(source: str, variability: str, n: int, out, data_dir=None, see
         raise ValueError(f"variability = {variability!r} is not one of {VARIABILITIES}")
     _check_int("n", n, 1)
     _check_int("seed", seed, 0)
+    vary = _check_vary(variability, vary)
     forward = BatchForward(bp_location)
     ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, forward=forward,
-                      progress=progress)
+                      progress=progress, vary=vary)
     write_atomically(out, lambda tmp: ds.to_netcdf(tmp))
     plot_dataset(ds, fig_path, seed=seed)
     return {"dataset": out, "figure": fig_path}

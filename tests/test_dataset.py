@@ -152,6 +152,7 @@ def _cli(*args, cwd):
     ["--source", "generator", "--variability", "none", "--n", "0"],
     ["--source", "generator", "--variability", "bio", "--n", "5", "--seed", "-1"],
     ["--source", "abp", "--variability", "none", "--n", "5", "--data-dir", "/no/such/dir"],
+    ["--source", "generator", "--variability", "bio", "--n", "5", "--vary", "height"],
 ])
 def test_cli_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args):
     out = tmp_path / "d.nc"
@@ -187,3 +188,18 @@ def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         dset.write_dataset("generator", "none", 4, tmp_path / "x.nc", progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_one_parameter_test_sets_vary_only_that_parameter():
+    """7.1.2's test sets: one parameter drawn, the others (period included) nominal."""
+    ds = dset.make_dataset("generator", "bio", 25, seed=2, vary=["hematocrit"])
+    assert np.ptp(ds["hematocrit"].values) > 0
+    for p in dset.BIO_PARAMETERS:
+        if p.name != "hematocrit":
+            np.testing.assert_array_equal(ds[p.name].values, p.nominal)
+    np.testing.assert_allclose(ds["period"].values, 1 / dset.BIO_PARAMETERS[3].nominal)
+    assert json.loads(ds.attrs["inputs"])["vary"] == ["hematocrit"]
+    with pytest.raises(ValueError, match="only with variability 'bio'"):
+        dset.make_dataset("generator", "none", 5, vary=["hematocrit"])
+    with pytest.raises(ValueError, match="allowed: one or more"):
+        dset.make_dataset("generator", "bio", 5, vary=["height"])
