@@ -23,8 +23,14 @@ def _phantom_inputs(args):
     return anatomy, layout
 
 
-def _resolution(args) -> str:
-    return "quick" if getattr(args, "quick", False) else args.resolution
+def _resolution(args):
+    """--quick, a named resolution, or a mesh size factor given as a number."""
+    if getattr(args, "quick", False):
+        return "quick"
+    try:
+        return float(args.resolution)
+    except ValueError:
+        return args.resolution
 
 
 def _cmd_phantom(args) -> int:
@@ -77,7 +83,7 @@ def add_commands(sub) -> None:
                        help=f"electrode layout: {', '.join(montages.names())}")
         p.add_argument("--offset-mm", type=float, default=0.0,
                        help="lateral shift of the electrodes along the skin (mm)")
-        p.add_argument("--resolution", default="default", help="quick, default or fine")
+        p.add_argument("--resolution", default="default", help="quick, default, fine or a size factor (1 = default)")
         p.add_argument("--quick", action="store_true", help="same as --resolution quick")
 
     phantom = sub.add_parser("phantom", help="mesh a wrist preset with a montage; writes the "
