@@ -41,14 +41,14 @@ import numba
 import numpy as np
 
 from .hemodynamics.conductivity import cross_section_rule, fricke_factors
-from .hemodynamics.parameters import MMHG, VALID_RANGES, HemodynamicParameters
+from .hemodynamics.parameters import VALID_RANGES, HemodynamicParameters
+from .hemodynamics.pulse import pressure_harmonics
 from .hemodynamics.tube import _j_ratio, inflated_radius, tube_modes
 from .layered import (DEFAULT_QUADRATURE, artery_bessel_terms, artery_transforms,
                       lambda_rule, primary_unit_potential, reflection_coefficients,
                       secondary_prefactor)
 from .parameters import LayeredWrist
 
-_MEAN_PRESSURE_RANGE = (1e3, 4e4)   # Pa, as RadialPulseModel.run (catches mm Hg for Pa)
 _ALPHA_STEP = 0.01                  # Womersley-number table spacing
 _M_TABLE = 1 << 14                  # points of the M(a/b) table on [0, 1]
 _CHEB = (6, 6)                      # Chebyshev degrees in radius and in conductivity ratio
@@ -271,15 +271,7 @@ class BatchForward:
     def _hemodynamics(self, p, T, h):
         m, ns = p.shape
         nh = min(self.n_harmonics, (ns - 1) // 2)
-        c = np.fft.rfft(p, axis=-1) / ns
-        b0 = c[:, 0].real
-        lo, hi = _MEAN_PRESSURE_RANGE
-        if b0.min() < lo or b0.max() > hi:
-            bad = b0.min() if b0.min() < lo else b0.max()
-            raise ValueError(f"mean pressure = {bad:g} Pa is outside the allowed range "
-                             f"[{lo:g}, {hi:g}] Pa ({lo / MMHG:.1f}-{hi / MMHG:.0f} mm Hg); "
-                             f"pass pressures in Pa, not mm Hg")
-        harm = c[:, 1:nh + 1]
+        b0, harm = pressure_harmonics(p, nh)
         a_hat = h["radial_radius_base"] * h["radial_length_scaling"]
         ratio, e, nu = h["wall_thickness_ratio"], h["young_modulus"], h["poisson_ratio"]
         a = inflated_radius(a_hat, b0, h["reference_mean_pressure"], ratio, e, nu)

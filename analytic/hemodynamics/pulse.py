@@ -75,6 +75,20 @@ class PulseResult:
     sigma_blood: np.ndarray | None
 
 
+def pressure_harmonics(pressure, n_harmonics: int):
+    """Mean b0 (Pa) and harmonics c_1..c_n of beats (rows), p = sum c_n e^{i n w t};
+    ValueError unless every mean is arterial (catches mm Hg passed for Pa)."""
+    c = np.fft.rfft(pressure, axis=-1) / pressure.shape[-1]
+    b0 = c[:, 0].real
+    lo, hi = _MEAN_PRESSURE_RANGE
+    if b0.min() < lo or b0.max() > hi:
+        bad = b0.min() if b0.min() < lo else b0.max()
+        raise ValueError(f"mean pressure = {bad:g} Pa is outside the allowed range "
+                         f"[{lo:g}, {hi:g}] Pa ({lo / MMHG:.1f}-{hi / MMHG:.0f} mm Hg); "
+                         f"pass pressures in Pa, not mm Hg")
+    return b0, c[:, 1:n_harmonics + 1]
+
+
 class RadialPulseModel:
     """Hemodynamics of the radial artery at the wrist for one parameter set.
 
@@ -255,15 +269,7 @@ class RadialPulseModel:
         nh = (ns - 1) // 2 if n_harmonics is None else min(int(n_harmonics), (ns - 1) // 2)
         if nh < 1:
             raise ValueError(f"n_harmonics = {n_harmonics} is outside the allowed range >= 1")
-        c = np.fft.rfft(p_in, axis=-1) / ns                     # p = sum c_n e^{i n w t}
-        b0 = c[:, 0].real
-        lo, hi = _MEAN_PRESSURE_RANGE
-        if b0.min() < lo or b0.max() > hi:
-            bad = b0.min() if b0.min() < lo else b0.max()
-            raise ValueError(f"mean pressure = {bad:g} Pa is outside the allowed range "
-                             f"[{lo:g}, {hi:g}] Pa ({lo / MMHG:.1f}-{hi / MMHG:.0f} mm Hg); "
-                             f"pass pressures in Pa, not mm Hg")
-        harm = c[:, 1:nh + 1]                                   # (nb, nh)
+        b0, harm = pressure_harmonics(p_in, nh)                 # (nb,), (nb, nh)
         w = (2 * np.pi / T)[:, None] * np.arange(1, nh + 1)[None, :]
         tab = self._tables(w, b0, fields)
 
