@@ -262,6 +262,17 @@ class WristAnatomy:
                 raise ValueError(f"{name} is not inside the muscle: it must lie at least "
                                  f"{MIN_GAP / MM:g} mm inside the fat's inner boundary "
                                  f"(skin + fat = {depth:g} mm under the surface)")
+        for v in self.superficial_veins:
+            # a vein that crosses the fat's inner boundary must cross it clearly: a boundary
+            # grazing its top or bottom cuts thin wedges that mesh into slivers
+            interface = self.skin_thickness + self.fat_thickness
+            margin = max(MIN_GAP, 0.3 * v.radius)
+            for end, d in (("top", v.depth - v.radius), ("bottom", v.depth + v.radius)):
+                if abs(d - interface) < margin:
+                    raise ValueError(
+                        f"{v.name}: its {end} ({d / MM:g} mm under the surface) grazes the "
+                        f"fat's inner boundary at {interface / MM:g} mm; allowed: at least "
+                        f"{margin / MM:.3g} mm above or below it")
         items = list(polys.items())
         for i, (ni, pi) in enumerate(items):
             for nj, pj in items[i + 1:]:

@@ -7,10 +7,15 @@ splined through points on the surface), point electrodes are points embedded in 
 boolean fragment makes everything conforming.  The result is a `fem.TissueMesh` (through the
 same path as user meshes, `fem.io.read_mesh`), whose regions map to canonical tissues.
 
-Mesh sizes (mm at ``resolution = "default"``; other resolutions scale them): near the
-electrodes 0.6, skin and fat layers at most 1.5 x their thickness, round structures about
-their polygon's face width, muscle far away 4.  The segment's cut ends are insulating; the
-mesh is closed (the solver grounds it).
+Mesh sizes (mm; `RESOLUTIONS` gives (body, electrodes) factors that scale them): the body
+(muscle far away 4, skin and fat at most 1.5 x their thickness, every inner structure about
+its polygon's face width over the whole length, bone shells at most 1.5 x their thickness)
+and the electrodes (skin, fat and the muscle's top under the ring 0.6, the skin within one
+skin thickness of an electrode 0.3, the electrode edges 0.15 where the field is singular),
+all graded at |grad h| <= 0.35.  The measured error of the impedances lives at the
+electrodes, so "default" keeps the body coarse.  gmsh Delaunay with its own optimiser
+(adding Netgen's made meshing 2.5x slower; with the sizes above it is not needed).  The
+segment's cut ends are insulating; the mesh is closed (the solver grounds it).
 """
 from __future__ import annotations
 
@@ -23,23 +28,35 @@ import numpy as np
 from .anatomy import MM, WristAnatomy
 from .montage import Montage
 
-RESOLUTIONS = {"quick": 2.2, "default": 1.0, "fine": 0.75}
+#: (body, electrodes) size factors: the body (muscle, structures, layers away from the
+#: electrodes) and the skin and fat under the electrodes scale separately, because the
+#: measured error lives at the electrodes (the body at 2.2 already changes the smartwatch
+#: impedances by less than 0.1 %; docs/phantoms.md)
+RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (1.6, 0.67)}
 H_FAR = 4.0          # mm, muscle far from everything
-H_ELECTRODE = 0.6    # mm, skin and fat under the electrodes
+H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes
+H_SKIN = 0.3         # mm, the skin within one skin thickness of an electrode
+H_EDGE = 0.15        # mm, at the electrodes' edges (the field is singular there)
 GRADING = 0.35       # largest size gradient |grad h| of the transitions
 
 
-def resolution_factor(resolution) -> float:
+def resolution_factors(resolution) -> tuple[float, float]:
+    """(body, electrodes) size factors of a named resolution, of a number f (both f) or of
+    a pair (body, electrodes); factors in [0.3, 3]."""
     if isinstance(resolution, str):
         if resolution not in RESOLUTIONS:
             raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)} "
                              f"or a number in [0.3, 3]")
         return RESOLUTIONS[resolution]
-    f = float(resolution)
-    if not 0.3 <= f <= 3:
-        raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)} or "
-                         f"a number in [0.3, 3]")
-    return f
+    pair = tuple(resolution) if isinstance(resolution, (tuple, list)) else (resolution,) * 2
+    try:
+        fb, fe = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        fb = fe = float("nan")
+    if not (0.3 <= fb <= 3 and 0.3 <= fe <= 3):
+        raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)}, a "
+                         f"number in [0.3, 3] or a pair (body, electrodes) of such numbers")
+    return fb, fe
 
 
 @dataclass
@@ -151,25 +168,29 @@ def _skin_faces_like(gmsh, keys) -> list[int]:
     return out
 
 
-def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
-    """Background mesh size: the minimum of per-structure boxes, the skin/fat constant and
-    the box under the electrodes (mm)."""
+def _size_fields(gmsh, anatomy, montage, fb, fe, boxes, layer_volumes, edge_curves,
+                 electrode_faces):
+    """Background mesh size (mm), the minimum of: per-structure boxes, the skin and fat
+    constants graded into the muscle (body factor ``fb``), the box under the electrodes,
+    the skin within one skin thickness of the electrodes and the electrodes' edges
+    (electrode factor ``fe``)."""
     fld = gmsh.model.mesh.field
     ids = []
-    h_far = H_FAR * f
-    for (y0, y1, z0, z1, h, thick) in boxes:
+    h_far = H_FAR * fb
+    L = anatomy.length / MM
+    for (y0, y1, z0, z1, h) in boxes:
         b = fld.add("Box")
         fld.setNumber(b, "VIn", h)
         fld.setNumber(b, "VOut", h_far)
         for k, v in zip(("XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"),
-                        (-anatomy.length, anatomy.length, y0, y1, z0, z1)):
+                        (-L, L, y0, y1, z0, z1)):
             fld.setNumber(b, k, v)
-        fld.setNumber(b, "Thickness", thick)
+        fld.setNumber(b, "Thickness", (h_far - h) / GRADING)
         ids.append(b)
-    # skin and fat everywhere: elements no larger than 1.5 x the layer's thickness, graded
-    # into the muscle
-    for thickness, volumes in layer_volumes:
-        h_layer = min(h_far, 1.5 * thickness / MM * min(f, 1.6))
+    # skin and fat everywhere: elements at most 2 x the layer's thickness (flatter ones are
+    # slivers), graded into the muscle from the larger of the two
+    layer_h = [min(h_far, 1.5 * t / MM * min(fb, 1.33)) for t, _ in layer_volumes]
+    for h_layer, (_, volumes) in zip(layer_h, layer_volumes):
         c = fld.add("Constant")
         fld.setNumber(c, "VIn", h_layer)
         fld.setNumber(c, "IncludeBoundary", 1)
@@ -178,8 +199,7 @@ def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
     sec = anatomy.section
     a, b = sec.half_width / MM, sec.half_height / MM
     depth = (anatomy.skin_thickness + anatomy.fat_thickness) / MM
-    h_layer = min(h_far, 1.5 * min(anatomy.skin_thickness, anatomy.fat_thickness) / MM
-                  * min(f, 1.6))
+    h_layer = max(layer_h)
     # (1 - normalised radius) * min semi-axis: the depth under the surface (exact at the
     # palmar and dorsal tops, an underestimate at the sides, so the grading starts deeper)
     g = fld.add("MathEval")
@@ -189,37 +209,56 @@ def _size_fields(gmsh, anatomy, montage, f, boxes, layer_volumes):
     pts = np.vstack([montage.to_surface(anatomy, np.atleast_2d(e.point) if e.is_point
                                         else e.outline()) for e in montage.electrodes]) / MM
     lo, hi = pts.min(axis=0), pts.max(axis=0)
+    h_el = H_ELECTRODE * fe
     e = fld.add("Box")
-    fld.setNumber(e, "VIn", H_ELECTRODE * f)
+    fld.setNumber(e, "VIn", h_el)
     fld.setNumber(e, "VOut", h_far)
-    margin = 1.0 + (anatomy.skin_thickness + anatomy.fat_thickness) / MM
+    margin = 1.0 + depth
     for k, v in zip(("XMin", "XMax", "YMin", "YMax", "ZMin", "ZMax"),
                     (lo[0] - 1, hi[0] + 1, lo[1] - margin, hi[1] + margin,
                      lo[2] - margin, hi[2] + 1)):
         fld.setNumber(e, k, v)
-    fld.setNumber(e, "Thickness", (h_far - H_ELECTRODE * f) / GRADING)
+    fld.setNumber(e, "Thickness", (h_far - h_el) / GRADING)
     ids.append(e)
+    if len(electrode_faces):
+        # through the skin under the electrodes, and graded towards their edges
+        for h, dist, entities in ((H_SKIN * fe, anatomy.skin_thickness / MM,
+                                   ("SurfacesList", electrode_faces, 60)),
+                                  (H_EDGE * fe, H_EDGE * fe, ("CurvesList", edge_curves, 400))):
+            d = fld.add("Distance")
+            fld.setNumbers(d, entities[0], list(entities[1]))
+            fld.setNumber(d, "Sampling", entities[2])
+            t = fld.add("Threshold")
+            fld.setNumber(t, "InField", d)
+            fld.setNumber(t, "SizeMin", h)
+            fld.setNumber(t, "SizeMax", h_far)
+            fld.setNumber(t, "DistMin", dist)
+            fld.setNumber(t, "DistMax", dist + (h_far - h) / GRADING)
+            ids.append(t)
     m = fld.add("Min")
     fld.setNumbers(m, "FieldsList", ids)
     fld.setAsBackgroundMesh(m)
 
 
-def _structure_boxes(anatomy, f):
-    """(ymin, ymax, zmin, zmax, h, transition) in mm for every inner polygon: elements
-    about one polygon face wide (not coarsened with the resolution: thin prisms meshed
-    coarser than their width give flat elements)."""
-    polygons = [r.polygon() for _, r in anatomy.rounds().values()]
+def _structure_boxes(anatomy, fb):
+    """(ymin, ymax, zmin, zmax, h) in mm for every inner polygon, over the whole length:
+    elements about one polygon face wide (coarsened only as sqrt(fb): prisms meshed coarser
+    than their width give flat elements) and at most 1.5 x a bone shell's thickness."""
+    polygons = [(r.polygon(), np.inf) for _, r in anatomy.rounds().values()]
     for bone in anatomy.bones:
-        polygons += list(bone.polygons().values())
+        c = bone.cortical_thickness
+        inner = min(bone.half_width, bone.half_height) - c
+        shells = {"bone_cortical": c, "bone_cancellous": (1 - bone.marrow_fraction) * inner,
+                  "bone_marrow": np.inf}
+        polygons += [(p, shells[t]) for t, p in bone.polygons().items()]
     boxes = []
-    for poly in polygons:
+    g = np.sqrt(fb)
+    for poly, shell in polygons:
         p = poly / MM
         face = np.median(np.linalg.norm(np.diff(np.vstack([p, p[:1]]), axis=0), axis=1))
         width = min(np.ptp(p[:, 0]), np.ptp(p[:, 1]))
-        g = np.sqrt(f)
-        h = min(H_FAR * f, 1.2 * face * g, width / 2.5 * g)
-        boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max(), h,
-                      (H_FAR * f - h) / GRADING))
+        h = min(H_FAR * fb, 1.2 * face * g, width / 2.5 * g, 1.5 * shell / MM)
+        boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max(), h))
     return boxes
 
 
@@ -232,7 +271,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     from fem.io import read_mesh
     import meshio
 
-    f = resolution_factor(resolution)
+    fb, fe = resolution_factors(resolution)
     montage.check_on_skin(anatomy)
     t0 = time.perf_counter()
     L = anatomy.length / MM
@@ -301,10 +340,14 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.option.setNumber("Mesh.Algorithm3D", 1)
         gmsh.option.setNumber("Mesh.Optimize", 1)
-        gmsh.option.setNumber("Mesh.OptimizeNetgen", 1)
+        gmsh.option.setNumber("Mesh.OptimizeNetgen", 0)
         layers = [(anatomy.skin_thickness, region_volumes["skin"]),
                   (anatomy.fat_thickness, region_volumes["fat"])]
-        _size_fields(gmsh, anatomy, montage, f, _structure_boxes(anatomy, f), layers)
+        edge_curves = sorted({abs(t) for _, t in gmsh.model.getBoundary(
+            [(2, t) for name in patches for t in electrode_faces[name]],
+            combined=False, oriented=False)}) if patches else []
+        _size_fields(gmsh, anatomy, montage, fb, fe, _structure_boxes(anatomy, fb), layers,
+                     edge_curves, [t for name in patches for t in electrode_faces[name]])
         t1 = time.perf_counter()
         gmsh.model.mesh.generate(3)
         t2 = time.perf_counter()
@@ -331,7 +374,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
                       electrodes=point_xyz)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
             "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
-            "total_s": round(time.perf_counter() - t0, 2), "resolution": f,
+            "total_s": round(time.perf_counter() - t0, 2), "resolution": [fb, fe],
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)
@@ -367,5 +410,5 @@ def anatomy_hash(anatomy: WristAnatomy, montage: Montage, resolution) -> str:
     """Content key of a mesh's inputs (for caches)."""
     text = repr((anatomy, montage.name, montage.centre,
                  [(e.name, e.point, [p.tolist() for p in e.pieces])
-                  for e in montage.electrodes], resolution_factor(resolution)))
+                  for e in montage.electrodes], resolution_factors(resolution)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

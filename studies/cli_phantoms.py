@@ -35,12 +35,12 @@ def _resolution(args):
 
 def _cmd_phantom(args) -> int:
     from phantoms.picture import render_phantom, write_mesh
-    from phantoms.wrist import build_wrist, resolution_factor
+    from phantoms.wrist import build_wrist, resolution_factors
 
     out = Path(args.out)
     if out.suffix not in (".msh", ".vtu", ".vtk", ".xdmf"):
         raise ValueError(f"--out {out}: allowed suffixes .msh, .vtu, .vtk, .xdmf")
-    resolution_factor(_resolution(args))
+    resolution_factors(_resolution(args))
     anatomy, layout = _phantom_inputs(args)
     phantom = build_wrist(anatomy, layout, _resolution(args))
     write_mesh(phantom, out)
@@ -53,10 +53,10 @@ def _cmd_phantom(args) -> int:
 
 
 def _cmd_impedance(args) -> int:
-    from phantoms.wrist import build_wrist, resolution_factor
+    from phantoms.wrist import build_wrist, resolution_factors
     from studies.phantom_impedance import phantom_impedances
 
-    resolution_factor(_resolution(args))
+    resolution_factors(_resolution(args))
     anatomy, layout = _phantom_inputs(args)
     configs = list(layout.configurations) if args.config == "all" else [args.config]
     for c in configs:
@@ -83,7 +83,7 @@ def add_commands(sub) -> None:
                        help=f"electrode layout: {', '.join(montages.names())}")
         p.add_argument("--offset-mm", type=float, default=0.0,
                        help="lateral shift of the electrodes along the skin (mm)")
-        p.add_argument("--resolution", default="default", help="quick, default, fine or a size factor (1 = default)")
+        p.add_argument("--resolution", default="default", help="quick, default, fine or a size factor f scaling all mesh sizes (docs/phantoms.md)")
         p.add_argument("--quick", action="store_true", help="same as --resolution quick")
 
     phantom = sub.add_parser("phantom", help="mesh a wrist preset with a montage; writes the "

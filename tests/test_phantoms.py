@@ -7,7 +7,8 @@ import pytest
 from scipy.integrate import quad
 
 from phantoms import montage, presets, tissues
-from phantoms.anatomy import MM, Artery, Round, WristAnatomy, equal_area_polygon
+from phantoms.anatomy import (MM, Artery, Round, SuperficialVein, WristAnatomy,
+                              equal_area_polygon)
 
 SHARED_TISSUES = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "tissues"
 EPS0 = 8.8541878128e-12
@@ -127,6 +128,17 @@ def test_bad_anatomy_is_refused_before_meshing():
         _base(skin_thickness=9 * MM)
     with pytest.raises(ValueError, match="unknown; allowed"):
         presets.load("female-99")
+    # a superficial vein crossing the fat's inner boundary must cross it clearly (margin
+    # 0.3 r = 0.3 mm): crossing 0.65 mm below its top passes, 0.2 mm is refused, and so is
+    # a bottom 0.1 mm above the boundary of a thicker SAT
+    vein = dict(name="v", angle=np.pi / 2, radius=1.0 * MM)
+    _base(superficial_veins=(SuperficialVein(depth=2.85 * MM, **vein),))
+    with pytest.raises(ValueError, match="top .* grazes the fat's inner boundary at 2.5 mm"):
+        _base(superficial_veins=(SuperficialVein(depth=3.3 * MM, **vein),))
+    with pytest.raises(ValueError, match="bottom .* grazes the fat's inner boundary at 4 mm"):
+        _base(fat_thickness=2.5 * MM,
+              arteries=(Artery("radial_artery", 11 * MM, 5.6 * MM, 1.05 * MM),),
+              superficial_veins=(SuperficialVein(depth=2.9 * MM, **vein),))
 
 
 def test_a_user_preset_file_loads_and_is_validated(tmp_path):
@@ -191,8 +203,8 @@ def test_meshed_volumes_and_electrode_areas_match_the_cad(ella_quick):
     system = ElectrodeSystem(TissueOperators(ph.tmesh, order=1))
     total = sum(system.patch_area.values())
     assert total == pytest.approx(4 * _sector_area(9e-3, 15e-3, 1.25e-3), rel=1e-2)
-    # no degenerate element; the measured minimum (0.002-0.02 by preset) is above 2e-3
-    assert ph.info["min_quality"] > 2e-3
+    # no sliver: minimum radius ratio 3 r_in / r_circ (measured 0.078 for this mesh)
+    assert ph.info["min_quality"] > 0.05
 
 
 def test_smartwatch_impedances_obey_reciprocity_and_the_paper_pattern(ella_quick):
