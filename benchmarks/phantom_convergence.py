@@ -75,6 +75,8 @@ def main(argv=None) -> None:
               f"{r['mesh_s']:6.1f} s  solve {r['solve_s']:6.1f} s  " + "  ".join(
                   f"{c} {x:.3f}{y:+.3f}i" for c, (x, y) in r["z"].items()), flush=True)
     ref = rows[-1]["z"]
+    if args.out:
+        args.out.write_text(json.dumps({"preset": args.preset, "rows": rows}, indent=1))
     if len(rows) < 2:
         return
     print(f"\nchange relative to resolution {rows[-1]['resolution']} (|dZ|/|Z|, dR/R, dX/|X|):")
@@ -86,8 +88,6 @@ def main(argv=None) -> None:
             parts.append(f"{c} {100 * dz:5.2f} % ({100 * (x - x0) / x0:+.2f} %, "
                          f"{100 * (y - y0) / abs(y0):+.2f} %)")
         print(f"  {r['resolution']!s:>7}: " + "  ".join(parts))
-    if args.out:
-        args.out.write_text(json.dumps({"preset": args.preset, "rows": rows}, indent=1))
 
 
 if __name__ == "__main__":
