@@ -220,21 +220,22 @@ def _size_fields(gmsh, anatomy, montage, fb, fe, boxes, layer_volumes, edge_curv
         fld.setNumber(e, k, v)
     fld.setNumber(e, "Thickness", (h_far - h_el) / GRADING)
     ids.append(e)
-    if len(electrode_faces):
-        # through the skin under the electrodes, and graded towards their edges
-        for h, dist, entities in ((H_SKIN * fe, anatomy.skin_thickness / MM,
-                                   ("SurfacesList", electrode_faces, 60)),
-                                  (H_EDGE * fe, H_EDGE * fe, ("CurvesList", edge_curves, 400))):
-            d = fld.add("Distance")
-            fld.setNumbers(d, entities[0], list(entities[1]))
-            fld.setNumber(d, "Sampling", entities[2])
-            t = fld.add("Threshold")
-            fld.setNumber(t, "InField", d)
-            fld.setNumber(t, "SizeMin", h)
-            fld.setNumber(t, "SizeMax", h_far)
-            fld.setNumber(t, "DistMin", dist)
-            fld.setNumber(t, "DistMax", dist + (h_far - h) / GRADING)
-            ids.append(t)
+    # through the skin under the electrodes, and graded towards their edges
+    refinements = [(H_SKIN * fe, anatomy.skin_thickness / MM, "SurfacesList", electrode_faces, 60),
+                   (H_EDGE * fe, H_EDGE * fe, "CurvesList", edge_curves, 400)]
+    for h, dist, kind, entities, sampling in refinements:
+        if not len(entities):
+            continue
+        d = fld.add("Distance")
+        fld.setNumbers(d, kind, list(entities))
+        fld.setNumber(d, "Sampling", sampling)
+        t = fld.add("Threshold")
+        fld.setNumber(t, "InField", d)
+        fld.setNumber(t, "SizeMin", h)
+        fld.setNumber(t, "SizeMax", h_far)
+        fld.setNumber(t, "DistMin", dist)
+        fld.setNumber(t, "DistMax", dist + (h_far - h) / GRADING)
+        ids.append(t)
     m = fld.add("Min")
     fld.setNumbers(m, "FieldsList", ids)
     fld.setAsBackgroundMesh(m)
@@ -343,11 +344,11 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         gmsh.option.setNumber("Mesh.OptimizeNetgen", 0)
         layers = [(anatomy.skin_thickness, region_volumes["skin"]),
                   (anatomy.fat_thickness, region_volumes["fat"])]
+        patch_faces = [t for name in patches for t in electrode_faces[name]]
         edge_curves = sorted({abs(t) for _, t in gmsh.model.getBoundary(
-            [(2, t) for name in patches for t in electrode_faces[name]],
-            combined=False, oriented=False)}) if patches else []
+            [(2, t) for t in patch_faces], combined=False, oriented=False)}) if patch_faces else []
         _size_fields(gmsh, anatomy, montage, fb, fe, _structure_boxes(anatomy, fb), layers,
-                     edge_curves, [t for name in patches for t in electrode_faces[name]])
+                     edge_curves, patch_faces)
         t1 = time.perf_counter()
         gmsh.model.mesh.generate(3)
         t2 = time.perf_counter()
@@ -410,5 +411,6 @@ def anatomy_hash(anatomy: WristAnatomy, montage: Montage, resolution) -> str:
     """Content key of a mesh's inputs (for caches)."""
     text = repr((anatomy, montage.name, montage.centre,
                  [(e.name, e.point, [p.tolist() for p in e.pieces])
-                  for e in montage.electrodes], resolution_factors(resolution)))
+                  for e in montage.electrodes], resolution_factors(resolution),
+                 (H_FAR, H_ELECTRODE, H_SKIN, H_EDGE, GRADING)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -181,6 +181,21 @@ def test_montage_that_leaves_the_skin_is_refused():
 
 # ---------------------------------------------------------------- the meshed phantom
 
+def test_tet_quality_matches_closed_forms():
+    from phantoms.wrist import tet_quality
+    # regular tetrahedron: 1; corner tetrahedron (0, e1, e2, e3): r_in = 1 / (3 + sqrt 3),
+    # r_circ = sqrt(3) / 2, so 3 r_in / r_circ = 2 / (1 + sqrt 3); a flat one: 0
+    regular = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    corner = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    p = np.vstack([regular, corner + 5, flat + 10]).T
+    t = np.arange(12).reshape(3, 4).T
+    q = tet_quality(p, t)
+    assert q[0] == pytest.approx(1.0, rel=1e-12)
+    assert q[1] == pytest.approx(2 / (1 + np.sqrt(3)), rel=1e-12)
+    assert q[2] == pytest.approx(0.0, abs=1e-12)
+
+
 @pytest.fixture(scope="module")
 def ella_quick():
     from phantoms.wrist import build_wrist
