@@ -96,6 +96,17 @@ class Montage:
         yz = sec.point(t)
         return np.column_stack([self.centre[0] + uv[:, 0], yz])
 
+    def frame(self, anatomy: WristAnatomy) -> tuple[np.ndarray, np.ndarray]:
+        """(origin, axes) of the skin under the layout's centre: origin (3,) m on the skin,
+        axes (3, 3) rows = length (along the forearm, x), width (along the skin, towards
+        the radial side) and depth (the skin's inward normal)."""
+        sec = anatomy.section
+        t = float(sec.parameter(self.centre[1]))
+        origin = np.concatenate([[self.centre[0]], sec.point(t)])
+        inward = -np.concatenate([[0.0], sec.normal(t)])
+        along = np.cross([1.0, 0.0, 0.0], inward)
+        return origin, np.array([[1.0, 0.0, 0.0], along, inward])
+
     def check_on_skin(self, anatomy: WristAnatomy) -> None:
         """ValueError unless every electrode lies on the skin, clear of the cut ends, and
         the layout spans less than a quarter of the circumference."""

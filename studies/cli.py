@@ -92,8 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="mesh size factor of the full run (default 1; 2 = coarser)")
     validate.set_defaults(run=_cmd_validate)
 
-    from studies import cli_hemodynamics, cli_phantoms
+    from studies import cli_hemodynamics, cli_phantoms, cli_sensitivity
     cli_phantoms.add_commands(sub)
+    cli_sensitivity.add_commands(sub)
     cli_hemodynamics.add_commands(sub)
     return parser
 

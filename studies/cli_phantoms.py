@@ -24,13 +24,15 @@ def _phantom_inputs(args):
 
 
 def _resolution(args):
-    """--quick, a named resolution, or a mesh size factor given as a number."""
+    """--quick, a named resolution, a mesh size factor given as a number, or a pair
+    "body,electrodes" of factors."""
     if getattr(args, "quick", False):
         return "quick"
+    text = str(args.resolution)
     try:
-        return float(args.resolution)
+        return tuple(float(v) for v in text.split(",")) if "," in text else float(text)
     except ValueError:
-        return args.resolution
+        return text
 
 
 def _cmd_phantom(args) -> int:
