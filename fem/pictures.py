@@ -21,24 +21,31 @@ def _grid_mm(tmesh):
                                np.ascontiguousarray(tmesh.mesh.p.T * 1e3))
 
 
-def _add_electrodes(plotter, tmesh, order=None, offset=None):
-    """Patches (coloured by their place in ``order``: drive pair red, sense pair blue) and
-    point electrodes, lifted by ``offset`` (3,) mm so that they sit on top of the skin."""
+def _add_electrodes(plotter, tmesh, order=None, lift: float = 0.2):
+    """Patch outlines (coloured by their place in ``order``: drive pair red, sense pair
+    blue) and point electrodes, lifted ``lift`` mm off the surface so that it cannot hide
+    them."""
     import pyvista as pv
     m = tmesh.mesh
     names = list(order) if order else list(tmesh.patches) + list(tmesh.electrodes)
-    lift = np.zeros(3) if offset is None else np.asarray(offset, float)
+    centre = m.p.mean(axis=1) * 1e3
+
+    def colour(name):
+        return PATCH_COLOURS[names.index(name)] if name in names[:4] else "#999999"
     for name in tmesh.patches:
-        colour = PATCH_COLOURS[names.index(name)] if name in names[:4] else "#999999"
         tri = m.facets[:, tmesh.patches[name]].T
         faces = np.hstack([np.full((tri.shape[0], 1), 3), tri]).ravel()
-        patch = pv.PolyData(m.p.T * 1e3 + lift, faces).clean()
+        patch = pv.PolyData(m.p.T * 1e3, faces).clean().compute_normals(
+            cell_normals=False, consistent_normals=True)
+        normals = patch.point_data["Normals"]
+        if np.mean(np.sum(normals * (patch.points - centre), axis=1)) < 0:
+            normals = -normals                        # outwards, away from the body
+        patch.points += lift * normals
         plotter.add_mesh(patch.extract_feature_edges(boundary_edges=True, feature_edges=False,
                                                      manifold_edges=False),
-                         color=colour, line_width=4)
+                         color=colour(name), line_width=4)
     for name, pos in tmesh.electrodes.items():
-        colour = PATCH_COLOURS[names.index(name)] if name in names[:4] else "#999999"
-        plotter.add_mesh(pv.Sphere(radius=0.7, center=pos * 1e3 + lift), color=colour)
+        plotter.add_mesh(pv.Sphere(radius=0.7, center=pos * 1e3), color=colour(name))
 
 
 def _screenshot(plotter, path: Path) -> Path:
@@ -52,7 +59,7 @@ def _screenshot(plotter, path: Path) -> Path:
 
 def render_volume(tmesh, density: np.ndarray, mask: np.ndarray, path, cameras,
                   clip_normal, clip_origin, electrodes=None, title="log10 |VRD| (ohm/m3)",
-                  window=(1800, 900)) -> Path:
+                  label="sensitivity volume", window=(1800, 900)) -> Path:
     """PNG of two views: the elements in ``mask`` coloured by log10 |density| inside the
     body's translucent surface (from ``cameras[0]``), and the same volume cut by the plane
     (``clip_normal``, ``clip_origin`` mm; whole cells kept) seen from ``cameras[1]``, to
@@ -76,11 +83,12 @@ def render_volume(tmesh, density: np.ndarray, mask: np.ndarray, path, cameras,
         plotter.add_mesh(shown, scalars="value", cmap="jet", clim=clim,
                          show_scalar_bar=col == 1,
                          scalar_bar_args={"title": title, "color": "black",
-                                          "vertical": True, "position_x": 0.86,
+                                          "vertical": True, "position_x": 0.78,
                                           "width": 0.08})
         _add_electrodes(plotter, tmesh, electrodes)
-        plotter.add_text("95 % volume" if col == 0 else "cut through the centre",
-                         color="black", font_size=12)
+        plotter.add_text(label if col == 0 else
+                         "cut through the centre, seen from the side", color="black",
+                         font_size=12)
         plotter.camera_position = camera
     return _screenshot(plotter, path)
 
@@ -104,14 +112,17 @@ def render_isopotentials(tmesh, vertex_potential: np.ndarray, path, camera, line
     path = Path(path)
     grid = _grid_mm(tmesh)
     grid.point_data["potential"] = np.asarray(vertex_potential, float)
-    surface = grid.extract_surface(algorithm="dataset_surface")
+    surface = grid.extract_surface(algorithm="dataset_surface").compute_normals(
+        cell_normals=False, auto_orient_normals=True)
     v = surface.point_data["potential"]
     contours = surface.contour(isosurfaces=asinh_levels(v, lines), scalars="potential")
+    if contours.n_points:        # lift the lines off the surface so that it cannot hide them
+        contours.points += 0.15 * contours.point_data["Normals"]
     plotter = pv.Plotter(off_screen=True, window_size=window)
     plotter.set_background("white")
     plotter.add_mesh(surface, scalars="potential", cmap="coolwarm",
                      scalar_bar_args={"title": title, "color": "black", "vertical": True,
-                                      "position_x": 0.86, "width": 0.08})
+                                      "position_x": 0.8, "width": 0.08})
     if contours.n_points:
         plotter.add_mesh(contours, color="black", line_width=2)
     _add_electrodes(plotter, tmesh, electrodes)

@@ -71,7 +71,7 @@ def write_outputs(phantom, sens, out: Path, thresholds=(0.95, 0.99), voxel: floa
         phantom.tmesh, sens.density.real, sens.volume_mask(0.95, "resistance"),
         out / "volume_resistance.png", (view["oblique"], view["side"]),
         clip_normal=tuple(axes[1]), clip_origin=tuple(origin / MM),
-        electrodes=sens.configuration)
+        electrodes=sens.configuration, label="95 % resistance volume")
     paths["isopotential_picture"] = render_isopotentials(
         phantom.tmesh, np.real(sens.u_drive[sens.vertex_dofs]), out / "isopotentials.png",
         view["top"], electrodes=sens.configuration,

@@ -13,6 +13,9 @@ def write_atomically(path: Path, write) -> None:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)        # mkstemp's 0600 would hide results from others
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
