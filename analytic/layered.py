@@ -267,13 +267,21 @@ def _result(values: np.ndarray, shape: tuple[int, ...]):
 
 
 def tetrapolar_impedance(params: LayeredWrist | None = None, *,
-                         settings: QuadratureSettings = DEFAULT_QUADRATURE, **overrides):
+                         settings: QuadratureSettings = DEFAULT_QUADRATURE,
+                         model: str = "paper", **overrides):
     """Tetrapolar transfer impedance Z = 2 (Omega(e1) - Omega(e1 + e2)) / I (eq. 37), ohm.
 
     ``params`` defaults to the nominal model; keyword overrides replace fields (any of them
     arrays, broadcasting).  Returns a float for a single model, else an array of the
-    broadcast shape.
+    broadcast shape.  ``model="paper"`` (default) is eq. (25)-(37) as printed;
+    ``model="corrected"`` adds the artery term of ``analytic.artery`` (validated against
+    the FEM) to the same layered Z.
     """
+    if model == "corrected":
+        from .artery import tetrapolar_impedance as corrected
+        return corrected(params, **overrides)
+    if model != "paper":
+        raise ValueError(f"model = {model!r} is not one of: 'paper', 'corrected'")
     params = _with_overrides(params or LayeredWrist.nominal(), overrides)
     flat = params.flat()
     rho = np.column_stack([flat["e1"], flat["e1"] + flat["e2"]])

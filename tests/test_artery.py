@@ -1,0 +1,224 @@
+"""The corrected artery model (analytic.artery): closed forms, independent quadratures,
+physics (zero contrast, oddness, saturation) and the FEM's dZ as the referee."""
+import numpy as np
+import pytest
+from scipy import integrate, special
+
+from analytic import LayeredWrist, tetrapolar_impedance
+from analytic import artery
+from analytic.layered import reflection_coefficients, transmission_kernel
+from analytic.primary_field import muscle_primary_field
+from analytic.quadrature import composite_rule
+
+NOMINAL = LayeredWrist.nominal()
+#: the FEM validation geometry of studies/validate.py (VALIDATION_GEOMETRY)
+VALIDATION = LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1.0e-3, artery_depth=6.5e-3,
+                          artery_radius=1.5e-3)
+
+
+# ---------------------------------------------------------------------------------------
+# building blocks against closed forms and independent quadrature
+# ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("sigma_b", [0.05, 0.7, 5.0])
+def test_cylinder_factors_satisfy_the_interface_conditions(sigma_b):
+    """A I_n + B K_n = C A I_n and sigma_m (A I_n' + B K_n') = sigma_b C A I_n' at r = a,
+    with B = (C - 1) A I_n / K_n, checked with scipy's unscaled Bessel functions."""
+    sm, n_max = 0.3518, 5
+    x = np.array([1e-3, 0.05, 0.4, 2.0, 7.0])
+    c, dc, cm1, *_ = artery.cylinder_factors(n_max, x, sigma_b, sm)
+    for n in range(n_max + 1):
+        i, k = special.iv(n, x), special.kv(n, x)
+        ip, kp = special.ivp(n, x), special.kvp(n, x)
+        b = (c[n] - 1) * i / k
+        np.testing.assert_allclose(i + b * k, c[n] * i, rtol=1e-12)
+        np.testing.assert_allclose(sm * (ip + b * kp), sigma_b * c[n] * ip, rtol=1e-10)
+        np.testing.assert_allclose(cm1[n], c[n] - 1, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(dc[n], (sigma_b - sm) * c[n], rtol=1e-12)
+
+
+def test_cylinder_factors_quasi_static_limits():
+    """Uniform transverse field: interior factor 2 sigma_m / (sigma_b + sigma_m) (every
+    n >= 1 in the 2-D limit); uniform axial field: unchanged (n = 0)."""
+    sm, sb = 0.3518, 0.7
+    c, *_ = artery.cylinder_factors(4, np.array([1e-7]), sb, sm)
+    assert c[0, 0] == pytest.approx(1.0, rel=1e-10)
+    np.testing.assert_allclose(c[1:, 0], 2 * sm / (sb + sm), rtol=1e-10)
+
+
+def test_perfect_conductor_limit_of_the_factors():
+    sm, x = 0.3518, np.array([0.01, 0.3, 3.0])
+    _, dc_inf, cm1_inf, *_ = artery.cylinder_factors(3, x, np.inf, sm)
+    _, dc_big, cm1_big, *_ = artery.cylinder_factors(3, x, 1e12, sm)
+    np.testing.assert_allclose(dc_big, dc_inf, rtol=1e-6)
+    np.testing.assert_allclose(cm1_inf, -1.0)
+
+
+def test_incident_modes_homogeneous_closed_form():
+    """D = 1 (no layers): a_n = 2 i^n e^{-i n phi} K_n(kappa rho0), tan(phi) = -d/h."""
+    kappa = np.array([[3.0, 40.0, 300.0, 2000.0]] * 2)
+    h, d = np.array([5.72e-3, 6e-3]), np.array([0.0, 4e-3])
+    zero = np.zeros(2)
+    a = artery.incident_modes(kappa, zero, zero, 2e-3 + zero, 0.5e-3 + zero, h, d, 4)
+    rho0, phi = np.hypot(h, d), -np.arctan2(d, h)
+    for j, n in enumerate(range(-4, 5)):
+        expected = 2 * 1j ** n * np.exp(-1j * n * phi[:, None]) * special.kv(n, kappa * rho0[:, None])
+        np.testing.assert_allclose(a[..., j], expected, rtol=1e-9)
+
+
+@pytest.mark.parametrize("offset", [0.0, 3e-3])
+def test_incident_modes_layered_against_real_axis_quadrature(offset):
+    """The shifted-contour rule against adaptive quadrature on the real alpha axis."""
+    g1, g2 = reflection_coefficients(2.73e-4, 4.327e-2, 0.3518)
+    s1, d2, h = 2e-3, 0.5e-3, 5.72e-3
+    kappa = np.array([[20.0, 150.0, 900.0]])
+    a = artery.incident_modes(kappa, np.array([g1]), np.array([g2]), np.array([s1]),
+                              np.array([d2]), np.array([h]), np.array([offset]), 3)
+    for i, kp in enumerate(kappa[0]):
+        for j, n in enumerate(range(-3, 4)):
+            f = lambda al: (np.exp(n * al) * transmission_kernel(kp * np.cosh(al), g1, g2, s1, d2)
+                            * np.exp(-kp * h * np.cosh(al) + 1j * kp * offset * np.sinh(al)))
+            lim = np.arccosh(1 + 60 / (kp * h)) + 2
+            tol = 1e-13 * abs(2 * special.kv(n, kp * h))
+            re = integrate.quad(lambda t: f(t).real, -lim, lim, limit=400, epsabs=tol)[0]
+            im = integrate.quad(lambda t: f(t).imag, -lim, lim, limit=400, epsabs=tol)[0]
+            expected = 1j ** n * (re + 1j * im)
+            assert abs(a[0, i, j] - expected) <= 1e-9 * abs(2 * special.kv(n, kp * h))
+
+
+def test_stack_reflection_against_the_interface_equations():
+    """R(u) from a direct solve of potential and current continuity at the three planes
+    (muscle/fat at 0, fat/skin at d2, skin/air at d2 + s1, heights above the muscle)."""
+    ss, sf, sm, s1, d2 = 2.73e-4, 4.327e-2, 0.3518, 2e-3, 0.5e-3
+    for u in [1.0, 150.0, 800.0, 5000.0]:
+        # w = height above the muscle's top; unknowns [R, a, b, c, e]:
+        # muscle e^{-uw} + R e^{uw}, fat a e^{-uw} + b e^{uw}, skin c e^{-uw} + e e^{uw}
+        p, q = np.exp(-u * d2), np.exp(u * d2)
+        pp, qq = np.exp(-u * (d2 + s1)), np.exp(u * (d2 + s1))
+        m = np.array([[1, -1, -1, 0, 0],
+                      [sm, sf, -sf, 0, 0],
+                      [0, p, q, -p, -q],
+                      [0, -sf * p, sf * q, ss * p, -ss * q],
+                      [0, 0, 0, -pp, qq]], float)
+        r = np.linalg.solve(m, np.array([-1, sm, 0, 0, 0], float))[0]
+        assert artery.stack_reflection(u, ss, sf, sm, s1, d2) == pytest.approx(r, rel=1e-10)
+
+
+def test_image_sums_insulating_plane():
+    """R = 1 (an insulating muscle top): S_N = K_N(2 kappa Dm), the 2-D image."""
+    kappa = np.array([[5.0, 80.0, 700.0]])
+    gap = np.array([3e-3])
+    s = artery.image_sums(kappa, np.array([1e-3]), np.array([0.0]), np.array([0.35]),
+                          np.array([2e-3]), np.array([0.5e-3]), gap, 8)
+    for n in range(9):
+        np.testing.assert_allclose(s[0, :, n], special.kv(n, 2 * kappa[0] * gap[0]), rtol=1e-9)
+
+
+def test_thin_artery_against_volume_quadrature_of_the_primary_field():
+    """A thin artery (no interaction): dZ -> -(sigma_b - sigma_m) pi a^2 int dx
+    [f grad_t u1 . grad_t u2 + d_x u1 d_x u2] on the axis, f = 2 sigma_m/(sigma_b + sigma_m),
+    with u1, u2 from analytic.primary_field (an independent Hankel transform)."""
+    p = NOMINAL.replace(artery_radius=0.1e-3, artery_offset=3e-3)
+    sm, sb = 0.3518, 0.7
+    h, d = 5.72e-3, 3e-3
+    L, half = 15e-3, 5e-3
+    edges = np.concatenate([-np.geomspace(0.2, 1e-3, 12)[:-1], np.linspace(-1e-3, 1e-3, 5)[:-1],
+                            np.geomspace(1e-3, 0.2, 12)])
+    edges = np.sort(np.concatenate([edges, np.linspace(-30e-3, 30e-3, 31)]))
+    x, w = composite_rule(np.unique(edges), 12)
+    grads = {}
+    for xs in (-L, L, -half, half):
+        rho = np.hypot(x - xs, d)
+        _, du_r, du_z = muscle_primary_field(p, rho, np.full_like(x, h))
+        grads[xs] = np.array([du_r * (x - xs) / rho, du_r * d / rho, du_z])
+    g1, g2 = grads[-L] - grads[L], grads[-half] - grads[half]
+    f = 2 * sm / (sb + sm)
+    dens = g1[0] * g2[0] + f * (g1[1] * g2[1] + g1[2] * g2[2])
+    expected = -(sb - sm) * np.pi * p.artery_radius ** 2 * np.sum(w * dens)
+    got = artery.artery_effect(p, interaction=False)
+    assert got == pytest.approx(expected, rel=1e-3)
+
+
+# ---------------------------------------------------------------------------------------
+# physics
+# ---------------------------------------------------------------------------------------
+
+def test_zero_contrast_is_exactly_zero():
+    assert artery.artery_effect(NOMINAL, sigma_blood=NOMINAL.sigma_muscle) == 0.0
+    z = artery.tetrapolar_impedance(NOMINAL, sigma_blood=NOMINAL.sigma_muscle)
+    assert z == artery.layered_impedance(NOMINAL)
+
+
+@pytest.mark.parametrize("change", [{}, {"artery_radius": 3e-3, "artery_depth": 6e-3},
+                                    {"artery_offset": 6e-3}])
+def test_odd_in_the_contrast_to_first_order(change):
+    p = NOMINAL.replace(**change)
+    eps = 1e-3 * p.sigma_muscle
+    up = artery.artery_effect(p, sigma_blood=p.sigma_muscle + eps)
+    down = artery.artery_effect(p, sigma_blood=p.sigma_muscle - eps)
+    assert up < 0 < down
+    assert abs(up + down) < 5e-3 * abs(up)          # O(eps^2) / O(eps) = O(1e-3)
+
+
+def test_saturation_towards_the_perfect_conductor():
+    """|dZ| grows with sigma_b and tends to the perfectly conducting cylinder's finite value
+    (the axial mode n = 0, an infinite conductor along the line, dominates that limit:
+    about 21x the dZ at 1.1 S/m; the transverse modes alone saturate at ~3x)."""
+    big = artery.artery_effect(NOMINAL, sigma_blood=np.array([1.1, 10.0, 1e3, 1e6]))
+    limit = artery.saturated_effect(NOMINAL)
+    assert np.isfinite(limit)
+    assert np.all(np.diff(big) < 0) and limit < big[-1]
+    assert big[-1] == pytest.approx(limit, rel=1e-4)
+
+
+def test_vectorised_like_the_paper_model(rng):
+    from conftest import table1_sample
+    models = table1_sample(rng, 5)
+    batch = artery.artery_effect(models)
+    for i in range(5):
+        one = LayeredWrist(**{k: float(v[i]) for k, v in models.flat().items()})
+        assert artery.artery_effect(one) == pytest.approx(batch[i], rel=1e-8)   # own k rule
+    grid = artery.artery_effect(NOMINAL, artery_radius=np.array([[0.8e-3], [1.2e-3]]),
+                                sigma_blood=np.array([0.5, 0.7, 0.9]))
+    assert grid.shape == (2, 3)
+
+
+def test_no_artery_is_zero():
+    assert artery.artery_effect(NOMINAL, artery_radius=0.0) == 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# the FEM as the referee
+# ---------------------------------------------------------------------------------------
+
+#: dZ (ohm) from the secondary-field P2 FEM, default resolution (392,256 tets), copied from
+#: docs/results/validation_default.csv (``wrist-bioz validate``; an independent method):
+#: (case, overrides, dz_fem)
+FEM_REFEREE = [
+    ("nominal", NOMINAL, {}, -1.252603979),
+    ("sigma_blood 0.5", VALIDATION, {"sigma_blood": 0.5}, -1.088128353),
+    ("sigma_blood 0.7", VALIDATION, {"sigma_blood": 0.7}, -2.120839768),
+    ("sigma_blood 0.9", VALIDATION, {"sigma_blood": 0.9}, -2.899797156),
+    ("gap 1 mm", VALIDATION, {"e1": 1e-3, "e2": 1e-3}, -0.9770099178),
+    ("gap 4.85 mm", VALIDATION, {"e1": 4.85e-3, "e2": 4.85e-3}, -6.488801945),
+    ("gap 9.8 mm", VALIDATION, {"e1": 9.8e-3, "e2": 9.8e-3}, -2.26607138),
+    ("gap 12 mm", VALIDATION, {"e1": 12e-3, "e2": 12e-3}, -0.9966371359),
+]
+
+
+@pytest.mark.parametrize("name,base,change,dz_fem", FEM_REFEREE, ids=[r[0] for r in FEM_REFEREE])
+def test_against_the_fem(name, base, change, dz_fem):
+    assert artery.artery_effect(base.replace(**change)) == pytest.approx(dz_fem, rel=2e-3)
+
+
+def test_selectable_by_name():
+    z = tetrapolar_impedance(NOMINAL, model="corrected", sigma_blood=np.array([0.5, 0.9]))
+    expected = artery.layered_impedance(NOMINAL) + artery.artery_effect(
+        NOMINAL, sigma_blood=np.array([0.5, 0.9]))
+    np.testing.assert_allclose(z, expected, rtol=1e-14)
+    assert tetrapolar_impedance(NOMINAL, model="paper") == tetrapolar_impedance(NOMINAL)
+    with pytest.raises(ValueError, match="model"):
+        tetrapolar_impedance(NOMINAL, model="wait")
+    # the layered part is the paper model's own (no artery)
+    assert artery.layered_impedance(NOMINAL) == pytest.approx(
+        tetrapolar_impedance(NOMINAL, artery_radius=0.0), rel=1e-13)
