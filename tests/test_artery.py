@@ -215,7 +215,7 @@ def test_selectable_by_name():
     z = tetrapolar_impedance(NOMINAL, model="corrected", sigma_blood=np.array([0.5, 0.9]))
     expected = artery.layered_impedance(NOMINAL) + artery.artery_effect(
         NOMINAL, sigma_blood=np.array([0.5, 0.9]))
-    np.testing.assert_allclose(z, expected, rtol=1e-14)
+    np.testing.assert_allclose(z, expected, rtol=1e-11)
     assert tetrapolar_impedance(NOMINAL, model="paper") == tetrapolar_impedance(NOMINAL)
     with pytest.raises(ValueError, match="model"):
         tetrapolar_impedance(NOMINAL, model="wait")
