@@ -182,7 +182,7 @@ def test_cli_sensitivity_outputs(tmp_path):
     from studies.cli import main
     out = tmp_path / "sens"
     assert main(["sensitivity", "--phantom", "female-26-bmi22", "--resolution", "3",
-                 "--order", "1", "--out", str(out)]) == 0
+                 "--order", "1", "--voxel-mm", "4", "--out", str(out)]) == 0
     with open(out / "contributions.csv") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == ["tissue", "resistance_ohm", "reactance_ohm",
@@ -206,7 +206,11 @@ def test_cli_sensitivity_outputs(tmp_path):
     for name in ("volume_resistance.png", "isopotentials.png"):
         img = mpimg.imread(out / name)
         assert img.shape[0] > 500 and img[..., :3].std() > 0.05, name
-    assert (out / "sensitivity.vtu").stat().st_size > 0
+    import pyvista as pv
+    grid, image = pv.read(out / "sensitivity.vtu"), pv.read(out / "sensitivity.vti")
+    assert grid.n_cells == summary["mesh"]["tetrahedra"]
+    assert "VRD" in image.point_data and image.spacing == pytest.approx((4e-3,) * 3)
+    assert summary["version"] and summary["mesh_hash"]
 
 
 def test_cli_sensitivity_rejects_bad_input_before_meshing(tmp_path, capsys):
