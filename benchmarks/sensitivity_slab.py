@@ -99,7 +99,7 @@ def main(argv=None) -> None:
           f"vs the secondary-field FEM: {gl3 / ref - 1:+.2e}; contribution / |dZ| = "
           f"{result['artery_contribution_ohm'] / abs(result['dz_two_solves']):.3f}")
     if args.out:
-        args.out.write_text(json.dumps(result, indent=1))
+        args.out.write_text(json.dumps(result, indent=1, default=lambda o: o.item()))
 
 
 if __name__ == "__main__":

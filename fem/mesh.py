@@ -12,6 +12,13 @@ import numpy as np
 from skfem import MeshTet
 
 
+def tet_volumes(mesh) -> np.ndarray:
+    """Volume (m^3) of every tetrahedron of a scikit-fem `MeshTet`."""
+    p = mesh.p[:, mesh.t]
+    return np.abs(np.einsum("ij,ij->j", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0],
+                                                 axis=0), p[:, 3] - p[:, 0])) / 6
+
+
 @dataclass
 class TissueMesh:
     mesh: MeshTet

@@ -27,6 +27,7 @@ from skfem import Functional
 from skfem.helpers import dot, grad
 
 from .electrodes import ElectrodeSystem
+from .mesh import tet_volumes
 
 QUANTITIES = ("resistance", "reactance")
 
@@ -34,13 +35,6 @@ QUANTITIES = ("resistance", "reactance")
 @Functional
 def _gradient_product(w):
     return dot(grad(w["a"]), grad(w["b"]))
-
-
-def element_volumes(mesh) -> np.ndarray:
-    """Volume (m^3) of every tetrahedron of a scikit-fem mesh."""
-    p = mesh.p[:, mesh.t]
-    return np.abs(np.einsum("ij,ij->j", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0],
-                                                 axis=0), p[:, 3] - p[:, 0])) / 6
 
 
 def element_gradient_products(basis, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
@@ -213,7 +207,7 @@ def sensitivity(system: ElectrodeSystem, gamma: dict, configuration,
     contribution = contribution.astype(complex)
     impedance = complex(s1.electrode_potential(conf[2]) - s1.electrode_potential(conf[3]))
     return Sensitivity(conf, tuple(tmesh.tissue_names), tmesh.tissue.copy(), contribution,
-                       element_volumes(tmesh.mesh),
+                       tet_volumes(tmesh.mesh),
                        _exterior_term(system, gamma, u1, u2, far_field_order),
                        _contact_term(system, s1, s2), impedance, u1, u2,
                        np.asarray(ops.basis.nodal_dofs[0]))

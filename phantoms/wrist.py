@@ -72,10 +72,8 @@ class WristPhantom:
 
     def mesh_volumes(self) -> dict:
         """Meshed volume (m^3) of every region."""
-        m = self.tmesh.mesh
-        p = m.p[:, m.t]
-        vol = np.abs(np.einsum("ij,ij->j", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0],
-                                                    axis=0), p[:, 3] - p[:, 0])) / 6
+        from fem.mesh import tet_volumes
+        vol = tet_volumes(self.tmesh.mesh)
         return {name: float(vol[self.tmesh.tissue == k].sum())
                 for k, name in enumerate(self.tmesh.tissue_names)}
 

@@ -243,3 +243,31 @@ def test_identity_on_every_preset(preset):
     c = phantom_sensitivity(phantom, 50e3, "c", order=1)
     scale = np.abs(a.contribution).max()
     assert np.max(np.abs(a.contribution - c.contribution)) < 1e-6 * scale
+
+
+def test_identity_with_contact_impedance():
+    """Complete electrode model: the contact layers' term completes the identity, for a
+    four-terminal and a two-terminal configuration (3 mm square patches on a P1 slab)."""
+    p = LayeredWrist(sigma_skin=0.1, sigma_fat=0.05, sigma_muscle=0.35, e1=5e-3, e2=5e-3)
+    xs = electrode_positions(5e-3, 5e-3)
+    sm = build_slab(p, "quick", half_width=0.035, depth=0.035)
+    base = TissueMesh.from_arrays(sm.points, sm.tets, sm.tissue, sm.tissue_names,
+                                  outer_below=-1e-9)
+    patches = {name: base.boundary_facets_where(
+        lambda c, x=x: (np.abs(c[2]) < 1e-9) & (np.abs(c[0] - x) < 1.5e-3)
+        & (np.abs(c[1]) < 1.5e-3)) for name, x in xs.items()}
+    tm = TissueMesh(base.mesh, base.tissue_names, base.tissue, {}, base.outer, patches)
+    system = ElectrodeSystem(TissueOperators(tm, order=1),
+                             contact_impedance={name: 5e-4 for name in xs})
+    for conf in (CONF, ("I+", "I-", "I+", "I-")):
+        s = sensitivity(system, SIGMA, conf)
+        assert max(s.identity_error()) < 1e-6, conf
+        assert s.contact.real > 0 and "contact" in s.by_region()
+    # a contact much more resistive than the skin under it (2e-3 m / 0.1 S/m = 0.02 ohm m^2)
+    # spreads the current evenly: the two-terminal contact term tends to 2 z_c / area
+    z_c = 1.0
+    system = ElectrodeSystem(TissueOperators(tm, order=1),
+                             contact_impedance={name: z_c for name in xs})
+    s = sensitivity(system, SIGMA, ("I+", "I-", "I+", "I-"))
+    assert max(s.identity_error()) < 1e-6
+    assert s.contact.real == pytest.approx(2 * z_c / system.patch_area["I+"], rel=1e-3)
