@@ -78,6 +78,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special
 
+import cmath
+import math
+
+from numba import njit, prange
+
 from .layered import (primary_unit_potential, reflection_coefficients, transmission_kernel)
 from .parameters import LayeredWrist
 from .quadrature import composite_rule, gauss_legendre
@@ -88,16 +93,17 @@ class ArterySettings:
     """Truncation and node counts of the corrected artery model."""
 
     modes: int = 6                   # angular orders |n| <= modes
-    k_xmax: float = 34.0             # kappa * 2 (rho0 - a) upper limit
+    k_xmax: float = 30.0             # kappa * 2 (rho0 - a) upper limit
     k_near_edges: tuple[float, ...] = (0.0, 0.1, 0.5, 1.5)
-    k_panel_width: float = 2.0
+    k_panel_width: float = 3.0
     k_panel_growth: float = 0.25
     k_panel_phase: float = 2 * np.pi  # largest phase of cos(kappa (e1 + e2)) across a panel
     k_nodes: int = 8
-    t_nodes: int = 64                # nodes of the incident-mode t integral
-    s_nodes: int = 64                # nodes of the image sums S_N
+    t_nodes: int = 32                # nodes of the incident-mode t integral
+    s_nodes: int = 32                # nodes of the image sums S_N
     t_decades: float = 34.0
-    chunk_rows: int = 64
+    chunk_rows: int = 4096
+    compiled: bool = True            # numba kernel (False: the numpy reference code)
 
 
 DEFAULT_ARTERY = ArterySettings()
@@ -185,31 +191,49 @@ def image_sums(kappa, sigma_skin, sigma_fat, sigma_muscle, s1, d2, gap, n_max,
     col = lambda v: np.asarray(v, float)[:, None, None]
     c = 2.0 * kappa * gap[:, None]
     t, w = _t_rule(c, n_max, settings.s_nodes, settings.t_decades)
-    t, w = np.abs(t), 0.5 * w                                   # even integrand
+    upper = t[..., -1:] / gauss_legendre(settings.s_nodes)[0][-1]
+    t, w = 0.5 * (t + upper), 0.25 * w                         # the same rule on [0, T]
     u = kappa[..., None] * np.cosh(t)
     f = w * stack_reflection(u, col(sigma_skin), col(sigma_fat), col(sigma_muscle),
-                             col(s1), col(d2)) * np.exp(-c[..., None] * np.cosh(t))
-    return np.einsum("rkt,rktn->rkn", f, np.cosh(t[..., None] * np.arange(n_max + 1)))
+                             col(s1), col(d2))
+    orders = np.arange(n_max + 1)
+    expo = np.exp(orders * t[..., None] - c[..., None, None] * np.cosh(t)[..., None])
+    return np.einsum("rkt,rktn->rkn", f, expo + np.exp(-orders * t[..., None]
+                                                        - c[..., None, None] * np.cosh(t)[..., None]))
 
 
 def k_rule(scale, ratio, settings=DEFAULT_ARTERY):
     """Gauss-Legendre nodes in kappa for rows with decay scale ``scale`` (integrand
-    ~ e^{-kappa scale}); oscillation phase capped for distances up to ``ratio`` * scale."""
-    cap = settings.k_panel_phase / ratio
-    edges = list(settings.k_near_edges)
-    while edges[-1] < settings.k_xmax:
-        width = min(cap, settings.k_panel_width * (1.0 + settings.k_panel_growth * edges[-1]))
-        edges.append(min(edges[-1] + width, settings.k_xmax))
-    x, wx = composite_rule(np.asarray(edges), settings.k_nodes)
-    return x[None, :] / scale[:, None], wx[None, :] / scale[:, None]
+    ~ e^{-kappa scale}); in x = kappa scale the panels widen with x but never span more than
+    ``k_panel_phase`` of cos(kappa (e1 + e2)), (e1 + e2) = ``ratio`` * scale (per row).
+    Rows with fewer nodes are padded with zero-weight copies of their last node."""
+    scale = np.asarray(scale, float)
+    ratio = np.broadcast_to(np.asarray(ratio, float), scale.shape)
+    rules = {}
+    for q in np.unique(ratio):
+        cap = settings.k_panel_phase / q
+        edges = list(settings.k_near_edges)
+        while edges[-1] < settings.k_xmax:
+            width = min(cap, settings.k_panel_width * (1.0 + settings.k_panel_growth * edges[-1]))
+            edges.append(min(edges[-1] + width, settings.k_xmax))
+        rules[q] = composite_rule(np.asarray(edges), settings.k_nodes)
+    size = max(x.size for x, _ in rules.values())
+    nodes = np.empty((scale.size, size))
+    weights = np.zeros((scale.size, size))
+    for i, q in enumerate(ratio):
+        x, w = rules[q]
+        nodes[i, :x.size], nodes[i, x.size:] = x, x[-1]
+        weights[i, :x.size] = w
+    return nodes / scale[:, None], weights / scale[:, None]
 
 
 # ---------------------------------------------------------------------------------------
 # the artery's effect
 # ---------------------------------------------------------------------------------------
 
-def _rows_effect(v, settings, sigma_override=None, interaction=True):
-    """dZ for flat parameter dict ``v`` (arrays (R,)), rows with a > 0."""
+def _rows_effect_numpy(v, settings, sigma_override=None, interaction=True):
+    """dZ for flat parameter dict ``v`` (arrays (R,)), rows with a > 0 (numpy reference of
+    the compiled kernel; ``interaction=False`` drops step 4)."""
     n_max = settings.modes
     g1, g2 = reflection_coefficients(v["sigma_skin"], v["sigma_fat"], v["sigma_muscle"])
     s1, d2, h, d, a = (v[k] for k in ("skin_thickness", "fat_thickness", "artery_depth",
@@ -219,7 +243,7 @@ def _rows_effect(v, settings, sigma_override=None, interaction=True):
     rho0 = np.hypot(h, d)
     L = v["e1"] + 0.5 * v["e2"]
     scale = 2.0 * (rho0 - a)
-    kappa, wk = k_rule(scale, float(np.max((v["e1"] + v["e2"]) / scale)), settings)
+    kappa, wk = k_rule(scale, (v["e1"] + v["e2"]) / scale, settings)
     gap = h - s1 - d2
     a_n = incident_modes(kappa, g1, g2, s1, d2, h, d, n_max, settings)       # (R, K, M)
     x = kappa * a[:, None]
@@ -250,6 +274,222 @@ def _rows_effect(v, settings, sigma_override=None, interaction=True):
     integrand = modal * np.sin(kappa * L[:, None]) * np.sin(kappa * 0.5 * v["e2"][:, None])
     cc = (1 + g1) * (1 + g2) / (2 * np.pi * v["sigma_skin"])
     return -8.0 * cc ** 2 * a * np.sum(wk * integrand.real, axis=1)
+
+
+def scaled_bessels(n_max, x):
+    """ive(n, x), kve(n, x) for n = 0..n_max + 1 (last axis): K by forward and I by
+    backward recurrence (both stable), from four scipy evaluations."""
+    iv = np.empty(x.shape + (n_max + 2,))
+    kv = np.empty_like(iv)
+    kv[..., 0], kv[..., 1] = special.kve(0, x), special.kve(1, x)
+    for n in range(1, n_max + 1):
+        kv[..., n + 1] = kv[..., n - 1] + (2.0 * n / x) * kv[..., n]
+    iv[..., n_max + 1], iv[..., n_max] = special.ive(n_max + 1, x), special.ive(n_max, x)
+    for n in range(n_max, 0, -1):
+        iv[..., n - 1] = iv[..., n + 1] + (2.0 * n / x) * iv[..., n]
+    return iv, kv
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nodes, t_weights,
+                       s_nodes, s_weights, decades):
+    """Per geometry g and node kappa[g, k]: b_n = a_n / i^n (n = -n_max..n_max) and the image
+    sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b."""
+    n_geo, n_k = kappa.shape
+    m_modes = 2 * n_max + 1
+    nn = 2 * n_max
+    b_out = np.zeros((n_geo, n_k, m_modes), np.complex128)
+    s_out = np.zeros((n_geo, n_k, nn + 1))
+    for g in prange(n_geo):
+        rho0 = math.hypot(h[g], d[g])
+        phi = -math.atan2(d[g], h[g])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        gap = h[g] - s1[g] - d2[g]
+        a1, a2 = g1[g], g2[g]
+        a12 = a1 * a2
+        for k in range(n_k):
+            if wk[g, k] == 0.0:
+                continue
+            kp = kappa[g, k]
+            # b_n on the shifted contour alpha = t - i phi, t in [-T, T]
+            c = kp * rho0
+            upper = math.acosh(1.0 + decades / c)
+            for _ in range(4):
+                upper = math.acosh(1.0 + (decades + n_max * upper) / c)
+            for j in range(t_nodes.size):
+                t = upper * t_nodes[j]
+                et = math.exp(t)
+                ch, sh = 0.5 * (et + 1.0 / et), 0.5 * (et - 1.0 / et)
+                u = complex(kp * ch * cphi, -kp * sh * sphi)
+                e1 = cmath.exp(-2.0 * u * s1[g])
+                e2 = cmath.exp(-2.0 * u * d2[g])
+                base = upper * t_weights[j] / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1)
+                val = math.exp(-c * ch - n_max * t)
+                for m in range(m_modes):
+                    b_out[g, k, m] += base * val
+                    val *= et
+            for m in range(m_modes):
+                b_out[g, k, m] *= cmath.exp(complex(0.0, -(m - n_max) * phi))
+            # S_N on [0, T]: cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t}
+            cs = 2.0 * kp * gap
+            upper = math.acosh(1.0 + decades / cs)
+            for _ in range(4):
+                upper = math.acosh(1.0 + (decades + nn * upper) / cs)
+            for j in range(s_nodes.size):
+                t = 0.5 * upper * (s_nodes[j] + 1.0)
+                et = math.exp(t)
+                u = kp * 0.5 * (et + 1.0 / et)
+                es = math.exp(-2.0 * u * s1[g])
+                rfsk = (r_fs[g] + es) / (1.0 + r_fs[g] * es)
+                ef = math.exp(-2.0 * u * d2[g]) * rfsk
+                w = 0.25 * upper * s_weights[j] * (r_mf[g] + ef) / (1.0 + r_mf[g] * ef)
+                up = math.exp(-cs * u / kp)
+                dn = up
+                for q in range(nn + 1):
+                    s_out[g, k, q] += w * (up + dn)
+                    up *= et
+                    dn /= et
+    return b_out, s_out
+
+
+@njit(cache=True, parallel=True)
+def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_max,
+                  per_contrast):
+    """dZ per row r (geometry group[r]): the cylinder factors, the real interaction system
+    (1 - H diag(tau)) w = beta in balanced form, and the kappa quadrature.
+    ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast)."""
+    n_rows = group.size
+    n_k = kappa.shape[1]
+    m_modes = 2 * n_max + 1
+    out = np.zeros(n_rows)
+    for r in prange(n_rows):
+        g = group[r]
+        mat = np.empty((m_modes, m_modes))
+        rhs = np.empty((m_modes, 2))
+        beta = np.empty(m_modes, np.complex128)
+        dcr = np.empty(n_max + 1)
+        cm1 = np.empty(n_max + 1)
+        perfect = math.isinf(sb[r])
+        acc = 0.0
+        for k in range(n_k):
+            if wk[g, k] == 0.0:
+                continue
+            kp = kappa[g, k]
+            x = kp * a[r]
+            ex = math.exp(x)
+            for n in range(n_max + 1):
+                i_n, k_n = iv[r, k, n], kv[r, k, n]
+                nm1 = 1 if n == 0 else n - 1
+                ip = 0.5 * (iv[r, k, nm1] + iv[r, k, n + 1])
+                kq = 0.5 * (kv[r, k, nm1] + kv[r, k, n + 1])
+                if perfect:
+                    dcr[n] = sm[r] / (x * ip * k_n) * ip / i_n
+                    cm1[n] = -1.0
+                else:
+                    den = sb[r] * ip * k_n + sm[r] * i_n * kq
+                    contrast = 1.0 if per_contrast else sb[r] - sm[r]
+                    dcr[n] = contrast * sm[r] / (x * den) * ip / i_n
+                    cm1[n] = -(sb[r] - sm[r]) * ip * k_n / den
+            for m in range(m_modes):
+                beta[m] = iv[r, k, abs(m - n_max)] * ex * b[g, k, m]
+                rhs[m, 0] = beta[m].real
+                rhs[m, 1] = beta[m].imag
+                fm = ex * ex * iv[r, k, abs(m - n_max)]
+                for q in range(m_modes):
+                    nq = abs(q - n_max)
+                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * n_max)] * cm1[nq] / kv[r, k, nq]
+                mat[m, m] += 1.0
+            # Gaussian elimination with partial pivoting, two right-hand sides
+            for col in range(m_modes):
+                piv = col
+                best = abs(mat[col, col])
+                for rr in range(col + 1, m_modes):
+                    if abs(mat[rr, col]) > best:
+                        best = abs(mat[rr, col])
+                        piv = rr
+                if piv != col:
+                    for q in range(m_modes):
+                        tmp = mat[col, q]
+                        mat[col, q] = mat[piv, q]
+                        mat[piv, q] = tmp
+                    for q in range(2):
+                        tmp = rhs[col, q]
+                        rhs[col, q] = rhs[piv, q]
+                        rhs[piv, q] = tmp
+                inv = 1.0 / mat[col, col]
+                for rr in range(col + 1, m_modes):
+                    f = mat[rr, col] * inv
+                    if f != 0.0:
+                        for q in range(col + 1, m_modes):
+                            mat[rr, q] -= f * mat[col, q]
+                        rhs[rr, 0] -= f * rhs[col, 0]
+                        rhs[rr, 1] -= f * rhs[col, 1]
+            for col in range(m_modes - 1, -1, -1):
+                s0, s1_ = rhs[col, 0], rhs[col, 1]
+                for q in range(col + 1, m_modes):
+                    s0 -= mat[col, q] * rhs[q, 0]
+                    s1_ -= mat[col, q] * rhs[q, 1]
+                rhs[col, 0] = s0 / mat[col, col]
+                rhs[col, 1] = s1_ / mat[col, col]
+            modal = 0.0
+            for m in range(m_modes):
+                bm = beta[m_modes - 1 - m]
+                modal += dcr[abs(m - n_max)] * (rhs[m, 0] * bm.real - rhs[m, 1] * bm.imag)
+            acc += wk[g, k] * modal * kp * math.sin(kp * L[r]) * math.sin(kp * half[r])
+        out[r] = -8.0 * pref[r] ** 2 * a[r] * acc
+    return out
+
+
+_GEOMETRY = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness", "fat_thickness",
+             "artery_depth", "artery_offset", "e1", "e2")
+
+
+def _transforms(keys, amax, settings):
+    """k rule, b_n and S_N for geometry rows ``keys`` (columns _GEOMETRY), radius <= amax."""
+    ss, sf, sm, s1, d2, h, d, e1, e2 = (np.ascontiguousarray(keys[:, i]) for i in range(9))
+    g1, g2 = reflection_coefficients(ss, sf, sm)
+    scale = 2.0 * (np.hypot(h, d) - amax)
+    kappa, wk = k_rule(scale, (e1 + e2) / scale, settings)
+    tx, tw = gauss_legendre(settings.t_nodes)
+    sx, sw = gauss_legendre(settings.s_nodes)
+    b, sn = _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, (sm - sf) / (sm + sf),
+                               (sf - ss) / (sf + ss), settings.modes, np.asarray(tx),
+                               np.asarray(tw), np.asarray(sx), np.asarray(sw),
+                               float(settings.t_decades))
+    pref = (1 + g1) * (1 + g2) / (2 * np.pi * ss)
+    return kappa, wk, b, sn, pref
+
+
+def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
+           per_contrast=False):
+    """dZ for rows (radius, sigma_blood) of geometries ``group`` (indices into keys)."""
+    x = kappa[group] * radius[:, None]
+    used = wk[group] != 0
+    iv = np.ones(x.shape + (settings.modes + 2,))
+    kv = np.ones_like(iv)
+    iv[used], kv[used] = scaled_bessels(settings.modes, x[used])
+    c = lambda z: np.ascontiguousarray(z, dtype=float)
+    e1, e2 = keys[group, 7], keys[group, 8]
+    return _modal_kernel(np.ascontiguousarray(group, dtype=np.int64), kappa, wk, b, sn,
+                         c(radius), c(sigma_blood), c(keys[group, 2]), c(e1 + 0.5 * e2),
+                         c(0.5 * e2), c(pref[group]), iv, kv, settings.modes,
+                         bool(per_contrast))
+
+
+def _rows_effect(v, settings, sigma_override=None, interaction=True):
+    """dZ for flat parameter dict ``v`` (arrays (R,)), rows with a > 0; rows that share
+    geometry (all but radius and sigma_b) share the transforms."""
+    if not settings.compiled or not interaction:
+        return _rows_effect_numpy(v, settings, sigma_override, interaction)
+    sb = v["sigma_blood"] if sigma_override is None else sigma_override
+    geometry = np.column_stack([v[k] for k in _GEOMETRY])
+    keys, group = np.unique(geometry, axis=0, return_inverse=True)
+    group = group.ravel()
+    amax = np.zeros(len(keys))
+    np.maximum.at(amax, group, v["artery_radius"])
+    kappa, wk, b, sn, pref = _transforms(keys, amax, settings)
+    return _modal(group, kappa, wk, b, sn, pref, keys, np.asarray(v["artery_radius"], float),
+                  np.asarray(sb, float), settings)
 
 
 def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySettings = DEFAULT_ARTERY,
@@ -308,3 +548,119 @@ def tetrapolar_impedance(params: LayeredWrist | None = None, *,
     if overrides:
         params = params.replace(**overrides)
     return layered_impedance(params) + artery_effect(params, settings=settings)
+
+
+# ---------------------------------------------------------------------------------------
+# fast time-series path
+# ---------------------------------------------------------------------------------------
+
+_SERIES_FIELDS = ("artery_radius", "sigma_blood")
+_MAX_DEGREE = 64
+
+
+class CorrectedArterySeries:
+    """Tetrapolar impedance of one geometry for many (artery radius, blood conductivity),
+    corrected artery model; the counterpart of ``analytic.timeseries.ArterySeries``.
+
+    The transforms b_n, S_N are computed once (kappa rule for the largest radius that keeps
+    the artery in the muscle).  dZ = beta H(a, beta), beta = (sigma_b - sigma_m)/(sigma_b +
+    sigma_m), with H (nearly constant in beta: the transverse polarisation) replaced by a
+    tensor Chebyshev interpolant on the range a series spans, degrees raised (x 1.5) until
+    the trailing coefficients fall below ``tolerance`` * |Z| (as ArterySeries).  Zero
+    contrast gives exactly the layered Z.
+    """
+
+    def __init__(self, params: LayeredWrist | None = None, tolerance: float = 1e-11,
+                 settings: ArterySettings = DEFAULT_ARTERY):
+        from .timeseries import _basis, _chebyshev_coefficients_2d, _chebyshev_points
+        self._cheb = (_basis, _chebyshev_coefficients_2d, _chebyshev_points)
+        params = params or LayeredWrist.nominal()
+        fixed = [k for k in params.flat() if k not in _SERIES_FIELDS
+                 and np.ndim(getattr(params, k)) != 0]
+        if fixed:
+            raise ValueError(f"CorrectedArterySeries takes one geometry: fields {fixed} must "
+                             f"be scalars (only {_SERIES_FIELDS} vary along a series)")
+        if not 0 < tolerance < 1e-3:
+            raise ValueError(f"tolerance = {tolerance:g} is outside the allowed range (0, 1e-3)")
+        self.params, self.tolerance, self.settings = params, tolerance, settings
+        v = {k: float(np.asarray(getattr(params, k))) for k in params.flat()}
+        self._v = v
+        geo = params.replace(artery_radius=0.0, sigma_blood=v["sigma_muscle"])
+        self.layered_impedance = float(layered_impedance(geo))
+        #: largest radius that keeps the artery in the muscle
+        self.max_radius = v["artery_depth"] - v["skin_thickness"] - v["fat_thickness"]
+        self._keys = np.array([[v[k] for k in _GEOMETRY]])
+        self._tr = _transforms(self._keys, np.array([self.max_radius]), settings)
+        self._cache: dict[tuple, np.ndarray] = {}
+
+    def _h(self, radius, beta):
+        """H(a, beta) = dZ / beta on arrays (exact, no interpolation)."""
+        sm = self._v["sigma_muscle"]
+        sigma = sm * (1.0 + beta) / (1.0 - beta)
+        kappa, wk, b, sn, pref = self._tr
+        g = _modal(np.zeros(radius.size, np.int64), kappa, wk, b, sn, pref, self._keys,
+                   radius, sigma, self.settings, per_contrast=True)
+        return g * (sigma + sm)
+
+    def _interpolant(self, a_lo, a_hi, b_lo, b_hi):
+        key = (a_lo, a_hi, b_lo, b_hi)
+        if key in self._cache:
+            return self._cache[key]
+        _, coefficients, points = self._cheb
+        na = 0 if a_hi == a_lo else 6
+        nb = 0 if b_hi == b_lo else 4
+        while True:
+            xa = 0.5 * (a_hi + a_lo) + 0.5 * (a_hi - a_lo) * points(na)
+            xb = 0.5 * (b_hi + b_lo) + 0.5 * (b_hi - b_lo) * points(nb)
+            aa, bb = np.meshgrid(xa, xb, indexing="ij")
+            values = self._h(aa.ravel(), bb.ravel()).reshape(aa.shape)
+            coef = coefficients(values)
+            scale = abs(self.layered_impedance)
+            tail_a = np.max(np.abs(coef[-2:, :])) if na > 2 else 0.0
+            tail_b = np.max(np.abs(coef[:, -2:])) if nb > 2 else 0.0
+            done_a = tail_a <= self.tolerance * scale
+            done_b = tail_b <= self.tolerance * scale
+            if (done_a and done_b) or max(na, nb) >= _MAX_DEGREE:
+                break
+            na = na if done_a else (3 * na) // 2
+            nb = nb if done_b else (3 * nb) // 2
+        if len(self._cache) >= 32:
+            self._cache.clear()
+        self._cache[key] = coef
+        return coef
+
+    def artery_effect(self, artery_radius, sigma_blood) -> np.ndarray:
+        """dZ (ohm) for each (radius, blood conductivity) sample."""
+        radius, sigma = np.broadcast_arrays(np.asarray(artery_radius, float),
+                                            np.asarray(sigma_blood, float))
+        if radius.size == 0:
+            return np.empty(radius.shape)
+        if not np.all(np.isfinite(radius)) or not np.all(np.isfinite(sigma)):
+            raise ValueError("artery_radius and sigma_blood must be finite (NaN or inf found)")
+        if radius.min() <= 0 or radius.max() > self.max_radius * (1 + 1e-12):
+            bad = radius.min() if radius.min() <= 0 else radius.max()
+            raise ValueError(f"artery_radius = {bad:g} m is outside the allowed range "
+                             f"(0, {self.max_radius:g}] m (artery inside the muscle)")
+        if sigma.min() <= 0:
+            raise ValueError(f"sigma_blood = {sigma.min():g} S/m is outside the allowed "
+                             f"range: > 0 S/m")
+        basis = self._cheb[0]
+        sm = self._v["sigma_muscle"]
+        beta = (sigma - sm) / (sigma + sm)
+        a_lo, a_hi = float(radius.min()), float(radius.max())
+        b_lo, b_hi = float(beta.min()), float(beta.max())
+        coef = self._interpolant(a_lo, a_hi, b_lo, b_hi)
+        out = np.empty(radius.size)
+        flat_r, flat_b = radius.ravel(), beta.ravel()
+        na, nb = coef.shape[0] - 1, coef.shape[1] - 1
+        step = 1 << 17
+        for start in range(0, radius.size, step):
+            sl = slice(start, start + step)
+            va = basis(flat_r[sl], a_lo, a_hi, na)
+            vb = basis(flat_b[sl], b_lo, b_hi, nb)
+            out[sl] = flat_b[sl] * np.einsum("ni,ni->n", va @ coef, vb)
+        return out.reshape(radius.shape)
+
+    def impedance(self, artery_radius, sigma_blood) -> np.ndarray:
+        """Tetrapolar impedance (ohm) for each (radius, blood conductivity) sample."""
+        return self.layered_impedance + self.artery_effect(artery_radius, sigma_blood)

@@ -11,6 +11,9 @@ from analytic.primary_field import muscle_primary_field
 from analytic.quadrature import composite_rule
 
 NOMINAL = LayeredWrist.nominal()
+#: finer t rules to check the formulas themselves to 1e-9 (the default rules reach ~1e-5 of
+#: a mode at the smallest kappa, ~1e-6 of dZ: test_numerical_convergence)
+FINE_T = artery.ArterySettings(t_nodes=64, s_nodes=64)
 #: the FEM validation geometry of studies/validate.py (VALIDATION_GEOMETRY)
 VALIDATION = LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1.0e-3, artery_depth=6.5e-3,
                           artery_radius=1.5e-3)
@@ -59,7 +62,7 @@ def test_incident_modes_homogeneous_closed_form():
     kappa = np.array([[3.0, 40.0, 300.0, 2000.0]] * 2)
     h, d = np.array([5.72e-3, 6e-3]), np.array([0.0, 4e-3])
     zero = np.zeros(2)
-    a = artery.incident_modes(kappa, zero, zero, 2e-3 + zero, 0.5e-3 + zero, h, d, 4)
+    a = artery.incident_modes(kappa, zero, zero, 2e-3 + zero, 0.5e-3 + zero, h, d, 4, FINE_T)
     rho0, phi = np.hypot(h, d), -np.arctan2(d, h)
     for j, n in enumerate(range(-4, 5)):
         expected = 2 * 1j ** n * np.exp(-1j * n * phi[:, None]) * special.kv(n, kappa * rho0[:, None])
@@ -73,7 +76,7 @@ def test_incident_modes_layered_against_real_axis_quadrature(offset):
     s1, d2, h = 2e-3, 0.5e-3, 5.72e-3
     kappa = np.array([[20.0, 150.0, 900.0]])
     a = artery.incident_modes(kappa, np.array([g1]), np.array([g2]), np.array([s1]),
-                              np.array([d2]), np.array([h]), np.array([offset]), 3)
+                              np.array([d2]), np.array([h]), np.array([offset]), 3, FINE_T)
     for i, kp in enumerate(kappa[0]):
         for j, n in enumerate(range(-3, 4)):
             f = lambda al: (np.exp(n * al) * transmission_kernel(kp * np.cosh(al), g1, g2, s1, d2)
@@ -109,7 +112,7 @@ def test_image_sums_insulating_plane():
     kappa = np.array([[5.0, 80.0, 700.0]])
     gap = np.array([3e-3])
     s = artery.image_sums(kappa, np.array([1e-3]), np.array([0.0]), np.array([0.35]),
-                          np.array([2e-3]), np.array([0.5e-3]), gap, 8)
+                          np.array([2e-3]), np.array([0.5e-3]), gap, 8, FINE_T)
     for n in range(9):
         np.testing.assert_allclose(s[0, :, n], special.kv(n, 2 * kappa[0] * gap[0]), rtol=1e-9)
 
@@ -222,3 +225,67 @@ def test_selectable_by_name():
     # the layered part is the paper model's own (no artery)
     assert artery.layered_impedance(NOMINAL) == pytest.approx(
         tetrapolar_impedance(NOMINAL, artery_radius=0.0), rel=1e-13)
+
+
+# ---------------------------------------------------------------------------------------
+# time-series path and the compiled kernel
+# ---------------------------------------------------------------------------------------
+
+def test_compiled_transforms_match_the_numpy_building_blocks():
+    keys = np.array([[2.73e-4, 4.327e-2, 0.3518, 2e-3, 0.5e-3, 5.72e-3, 0.0, 10e-3, 10e-3],
+                     [1e-3, 4e-2, 0.3, 1.5e-3, 1e-3, 6e-3, -7e-3, 10e-3, 10e-3]])
+    s = artery.DEFAULT_ARTERY
+    kappa, wk, b, sn, _ = artery._transforms(keys, np.array([1.22e-3, 2e-3]), s)
+    g1, g2 = reflection_coefficients(keys[:, 0], keys[:, 1], keys[:, 2])
+    a = artery.incident_modes(kappa, g1, g2, keys[:, 3], keys[:, 4], keys[:, 5], keys[:, 6],
+                              s.modes, s)
+    orders = np.arange(-s.modes, s.modes + 1)
+    used = wk > 0
+    np.testing.assert_allclose(b[used], (a / 1j ** orders)[used], rtol=1e-10)
+    ref = artery.image_sums(kappa, keys[:, 0], keys[:, 1], keys[:, 2], keys[:, 3], keys[:, 4],
+                            keys[:, 5] - keys[:, 3] - keys[:, 4], 2 * s.modes,
+                            artery.ArterySettings(s_nodes=s.s_nodes))
+    np.testing.assert_allclose(sn[used], ref[used], rtol=1e-10)
+
+
+def test_compiled_kernel_matches_the_numpy_reference(rng):
+    from conftest import table1_sample
+    models = table1_sample(rng, 6)
+    fast = artery.artery_effect(models)
+    slow = artery.artery_effect(models, settings=artery.ArterySettings(compiled=False))
+    np.testing.assert_allclose(fast, slow, rtol=1e-7)
+
+
+def test_numerical_convergence(rng):
+    """Default rule against a much finer one (more modes, nodes, panels), Table 1 models."""
+    from conftest import table1_sample
+    models = table1_sample(rng, 8)
+    fine = artery.ArterySettings(modes=10, t_nodes=48, s_nodes=48, k_nodes=10,
+                                 k_panel_phase=np.pi, k_xmax=36)
+    np.testing.assert_allclose(artery.artery_effect(models),
+                               artery.artery_effect(models, settings=fine), rtol=1e-4)
+
+
+def test_series_matches_the_general_path(rng):
+    for change in [{}, {"artery_offset": 4e-3, "artery_radius": 2e-3, "artery_depth": 6e-3}]:
+        p = NOMINAL.replace(**change)
+        series = artery.CorrectedArterySeries(p)
+        radius = rng.uniform(0.6e-3, p.artery_radius, 200)
+        sigma = rng.uniform(0.3, 1.1, 200)
+        dz = series.artery_effect(radius, sigma)
+        np.testing.assert_allclose(dz[:12], artery.artery_effect(
+            p, artery_radius=radius[:12], sigma_blood=sigma[:12]), rtol=1e-7)
+        z = series.impedance(radius[:3], sigma[:3])
+        np.testing.assert_allclose(z, artery.tetrapolar_impedance(
+            p, artery_radius=radius[:3], sigma_blood=sigma[:3]), rtol=1e-10)
+        assert np.all(series.artery_effect(radius, p.sigma_muscle) == 0.0)
+
+
+def test_series_rejects_bad_input():
+    series = artery.CorrectedArterySeries(NOMINAL)
+    with pytest.raises(ValueError, match="artery_radius"):
+        series.impedance(10e-3, 0.7)
+    with pytest.raises(ValueError, match="sigma_blood"):
+        series.impedance(1e-3, -0.7)
+    with pytest.raises(ValueError, match="one geometry"):
+        artery.CorrectedArterySeries(NOMINAL.replace(e1=np.array([5e-3, 10e-3])))
