@@ -66,10 +66,13 @@ angular order.
    contrast to first order, and bounded as sigma_b -> inf (perfect conductor:
    (sigma_b - sigma_m) C_n -> sigma_m / (x I_n' K_n)).
 
-Numerics: kappa on Gauss-Legendre panels in x = 2 kappa (rho0 - a) up to ``k_xmax`` (the
-integrand decays like e^{-x}), panels never longer than ``k_panel_phase`` of
-cos(kappa (e1 + e2)); the alpha/t integrals by Gauss-Legendre on [-T, T] with T where
-e^{-c cosh t + N t} has fallen by e^{-t_decades}; angular orders |n| <= ``modes``.
+Numerics (``ArterySettings``, docs/artery.md): kappa on Gauss-Legendre panels in
+x = 2 kappa (rho0 - a) up to ``k_xmax`` (the integrand decays like e^{-x}), panels never
+longer than ``k_panel_phase`` of cos(kappa (e1 + e2)); the alpha/t integrals by
+Gauss-Legendre on [-T, T] ([0, T] for S_N) with T where e^{-c cosh t + N t} has fallen by
+e^{-t_decades}; angular orders |n| <= ``modes``.  Compiled kernels: ``_transforms_kernel``
+(a_n, S_N; geometry only, shared by the rows of a radius or conductivity sweep) and
+``_modal_kernel``; ``ArterySettings(compiled=False)`` runs the numpy reference code.
 """
 from __future__ import annotations
 
@@ -93,14 +96,16 @@ class ArterySettings:
     """Truncation and node counts of the corrected artery model."""
 
     modes: int = 6                   # angular orders |n| <= modes
-    k_xmax: float = 30.0             # kappa * 2 (rho0 - a) upper limit
-    k_near_edges: tuple[float, ...] = (0.0, 0.1, 0.5, 1.5)
-    k_panel_width: float = 3.0
+    k_xmax: float = 24.0             # kappa * 2 (rho0 - a) upper limit
+    k_near_edges: tuple[float, ...] = (0.0, 0.3, 1.5)
+    k_panel_width: float = 6.0
     k_panel_growth: float = 0.25
-    k_panel_phase: float = 2 * np.pi  # largest phase of cos(kappa (e1 + e2)) across a panel
-    k_nodes: int = 8
+    k_panel_phase: float = 6 * np.pi  # largest phase of cos(kappa (e1 + e2)) across a panel
+    k_nodes: int = 12
     t_nodes: int = 32                # nodes of the incident-mode t integral
     s_nodes: int = 32                # nodes of the image sums S_N
+    far_nodes: int = 16              # nodes of both where the decay rate c exceeds far_c
+    far_c: float = 8.0
     t_decades: float = 34.0
     chunk_rows: int = 4096
     compiled: bool = True            # numba kernel (False: the numpy reference code)
@@ -169,12 +174,23 @@ def _t_rule(c, n_max, nodes, decades):
     return t, upper[..., None] * w
 
 
+def _two_rules(c, n_max, nodes, settings):
+    """_t_rule with ``nodes`` where c < far_c, else with far_nodes (zero-weight padding)."""
+    t, w = _t_rule(c, n_max, nodes, settings.t_decades)
+    tf, wf = _t_rule(c, n_max, settings.far_nodes, settings.t_decades)
+    pad = nodes - settings.far_nodes
+    tf = np.concatenate([tf, np.repeat(tf[..., -1:], pad, axis=-1)], axis=-1)
+    wf = np.concatenate([wf, np.zeros(wf.shape[:-1] + (pad,))], axis=-1)
+    far = (np.asarray(c) >= settings.far_c)[..., None]
+    return np.where(far, tf, t), np.where(far, wf, w)
+
+
 def incident_modes(kappa, g1, g2, s1, d2, h, d, n_max, settings=DEFAULT_ARTERY):
     """a_n(kappa) for n = -n_max..n_max (last axis), ``kappa`` (R, K), parameters (R,)."""
     col = lambda v: np.asarray(v, float)[:, None, None]
     rho0 = np.hypot(h, d)
     phi = -np.arctan2(d, h)
-    t, w = _t_rule(kappa * rho0[:, None], n_max, settings.t_nodes, settings.t_decades)
+    t, w = _two_rules(kappa * rho0[:, None], n_max, settings.t_nodes, settings)
     u = kappa[..., None] * np.cosh(t - 1j * col(phi))
     f = w * np.exp(-kappa[..., None] * col(rho0) * np.cosh(t)) \
         * transmission_kernel(u, col(g1), col(g2), col(s1), col(d2))
@@ -190,8 +206,10 @@ def image_sums(kappa, sigma_skin, sigma_fat, sigma_muscle, s1, d2, gap, n_max,
     muscle's top."""
     col = lambda v: np.asarray(v, float)[:, None, None]
     c = 2.0 * kappa * gap[:, None]
-    t, w = _t_rule(c, n_max, settings.s_nodes, settings.t_decades)
-    upper = t[..., -1:] / gauss_legendre(settings.s_nodes)[0][-1]
+    t, w = _two_rules(c, n_max, settings.s_nodes, settings)
+    upper = np.where(c < settings.far_c, gauss_legendre(settings.s_nodes)[0][-1],
+                     gauss_legendre(settings.far_nodes)[0][-1])[..., None]
+    upper = t.max(axis=-1, keepdims=True) / upper
     t, w = 0.5 * (t + upper), 0.25 * w                         # the same rule on [0, T]
     u = kappa[..., None] * np.cosh(t)
     f = w * stack_reflection(u, col(sigma_skin), col(sigma_fat), col(sigma_muscle),
@@ -291,8 +309,8 @@ def scaled_bessels(n_max, x):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nodes, t_weights,
-                       s_nodes, s_weights, decades):
+def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_near, tw_near,
+                       s_near, sw_near, f_nodes, f_weights, far_c, decades):
     """Per geometry g and node kappa[g, k]: b_n = a_n / i^n (n = -n_max..n_max) and the image
     sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b."""
     n_geo, n_k = kappa.shape
@@ -313,6 +331,7 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nod
             kp = kappa[g, k]
             # b_n on the shifted contour alpha = t - i phi, t in [-T, T]
             c = kp * rho0
+            t_nodes, t_weights = (t_near, tw_near) if c < far_c else (f_nodes, f_weights)
             upper = math.acosh(1.0 + decades / c)
             for _ in range(4):
                 upper = math.acosh(1.0 + (decades + n_max * upper) / c)
@@ -332,6 +351,7 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nod
                 b_out[g, k, m] *= cmath.exp(complex(0.0, -(m - n_max) * phi))
             # S_N on [0, T]: cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t}
             cs = 2.0 * kp * gap
+            s_nodes, s_weights = (s_near, sw_near) if cs < far_c else (f_nodes, f_weights)
             upper = math.acosh(1.0 + decades / cs)
             for _ in range(4):
                 upper = math.acosh(1.0 + (decades + nn * upper) / cs)
@@ -452,10 +472,11 @@ def _transforms(keys, amax, settings):
     kappa, wk = k_rule(scale, (e1 + e2) / scale, settings)
     tx, tw = gauss_legendre(settings.t_nodes)
     sx, sw = gauss_legendre(settings.s_nodes)
+    fx, fw = gauss_legendre(settings.far_nodes)
     b, sn = _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, (sm - sf) / (sm + sf),
                                (sf - ss) / (sf + ss), settings.modes, np.asarray(tx),
-                               np.asarray(tw), np.asarray(sx), np.asarray(sw),
-                               float(settings.t_decades))
+                               np.asarray(tw), np.asarray(sx), np.asarray(sw), np.asarray(fx),
+                               np.asarray(fw), float(settings.far_c), float(settings.t_decades))
     pref = (1 + g1) * (1 + g2) / (2 * np.pi * ss)
     return kappa, wk, b, sn, pref
 

@@ -13,7 +13,7 @@ from analytic.quadrature import composite_rule
 NOMINAL = LayeredWrist.nominal()
 #: finer t rules to check the formulas themselves to 1e-9 (the default rules reach ~1e-5 of
 #: a mode at the smallest kappa, ~1e-6 of dZ: test_numerical_convergence)
-FINE_T = artery.ArterySettings(t_nodes=64, s_nodes=64)
+FINE_T = artery.ArterySettings(t_nodes=64, s_nodes=64, far_nodes=64)
 #: the FEM validation geometry of studies/validate.py (VALIDATION_GEOMETRY)
 VALIDATION = LayeredWrist(skin_thickness=2.5e-3, fat_thickness=1.0e-3, artery_depth=6.5e-3,
                           artery_radius=1.5e-3)
@@ -244,7 +244,7 @@ def test_compiled_transforms_match_the_numpy_building_blocks():
     np.testing.assert_allclose(b[used], (a / 1j ** orders)[used], rtol=1e-10)
     ref = artery.image_sums(kappa, keys[:, 0], keys[:, 1], keys[:, 2], keys[:, 3], keys[:, 4],
                             keys[:, 5] - keys[:, 3] - keys[:, 4], 2 * s.modes,
-                            artery.ArterySettings(s_nodes=s.s_nodes))
+                            s)
     np.testing.assert_allclose(sn[used], ref[used], rtol=1e-10)
 
 
@@ -260,7 +260,7 @@ def test_numerical_convergence(rng):
     """Default rule against a much finer one (more modes, nodes, panels), Table 1 models."""
     from conftest import table1_sample
     models = table1_sample(rng, 8)
-    fine = artery.ArterySettings(modes=10, t_nodes=48, s_nodes=48, k_nodes=10,
+    fine = artery.ArterySettings(modes=10, t_nodes=48, s_nodes=48, far_nodes=48, k_nodes=10,
                                  k_panel_phase=np.pi, k_xmax=36)
     np.testing.assert_allclose(artery.artery_effect(models),
                                artery.artery_effect(models, settings=fine), rtol=1e-4)
@@ -273,11 +273,13 @@ def test_series_matches_the_general_path(rng):
         radius = rng.uniform(0.6e-3, p.artery_radius, 200)
         sigma = rng.uniform(0.3, 1.1, 200)
         dz = series.artery_effect(radius, sigma)
+        # the series' kappa rule is scaled for the largest admissible radius, the general
+        # path's for the row's own: they differ by the quadrature error (~1e-6 of dZ)
         np.testing.assert_allclose(dz[:12], artery.artery_effect(
-            p, artery_radius=radius[:12], sigma_blood=sigma[:12]), rtol=1e-7)
+            p, artery_radius=radius[:12], sigma_blood=sigma[:12]), rtol=5e-6)
         z = series.impedance(radius[:3], sigma[:3])
         np.testing.assert_allclose(z, artery.tetrapolar_impedance(
-            p, artery_radius=radius[:3], sigma_blood=sigma[:3]), rtol=1e-10)
+            p, artery_radius=radius[:3], sigma_blood=sigma[:3]), rtol=1e-8)
         assert np.all(series.artery_effect(radius, p.sigma_muscle) == 0.0)
 
 
