@@ -84,6 +84,7 @@ from scipy import special
 import cmath
 import math
 
+import numba
 from numba import njit, prange
 
 from .layered import (primary_unit_potential, reflection_coefficients, transmission_kernel)
@@ -109,6 +110,7 @@ class ArterySettings:
     t_decades: float = 34.0
     chunk_rows: int = 4096
     compiled: bool = True            # numba kernel (False: the numpy reference code)
+    adaptive_modes: bool = True      # fewer orders where the image is far (mode_count)
 
 
 DEFAULT_ARTERY = ArterySettings()
@@ -310,14 +312,14 @@ def scaled_bessels(n_max, x):
 
 @njit(cache=True, parallel=True, fastmath=True)
 def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_near, tw_near,
-                       s_near, sw_near, f_nodes, f_weights, far_c, decades):
+                       s_near, sw_near, f_nodes, f_weights, far_c, decades, ngeo):
     """Per geometry g and node kappa[g, k]: b_n = a_n / i^n (n = -n_max..n_max) and the image
-    sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b."""
+    sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b; only
+    |n| <= ngeo[g] (N <= 2 ngeo[g]) are computed, the rest stay zero."""
     n_geo, n_k = kappa.shape
     m_modes = 2 * n_max + 1
-    nn = 2 * n_max
     b_out = np.zeros((n_geo, n_k, m_modes), np.complex128)
-    s_out = np.zeros((n_geo, n_k, nn + 1))
+    s_out = np.zeros((n_geo, n_k, 2 * n_max + 1))
     for g in prange(n_geo):
         rho0 = math.hypot(h[g], d[g])
         phi = -math.atan2(d[g], h[g])
@@ -325,6 +327,8 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
         gap = h[g] - s1[g] - d2[g]
         a1, a2 = g1[g], g2[g]
         a12 = a1 * a2
+        ng = ngeo[g]
+        off = n_max - ng
         for k in range(n_k):
             if wk[g, k] == 0.0:
                 continue
@@ -334,7 +338,7 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
             t_nodes, t_weights = (t_near, tw_near) if c < far_c else (f_nodes, f_weights)
             upper = math.acosh(1.0 + decades / c)
             for _ in range(4):
-                upper = math.acosh(1.0 + (decades + n_max * upper) / c)
+                upper = math.acosh(1.0 + (decades + ng * upper) / c)
             for j in range(t_nodes.size):
                 t = upper * t_nodes[j]
                 et = math.exp(t)
@@ -343,15 +347,16 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
                 e1 = cmath.exp(-2.0 * u * s1[g])
                 e2 = cmath.exp(-2.0 * u * d2[g])
                 base = upper * t_weights[j] / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1)
-                val = math.exp(-c * ch - n_max * t)
-                for m in range(m_modes):
+                val = math.exp(-c * ch - ng * t)
+                for m in range(off, off + 2 * ng + 1):
                     b_out[g, k, m] += base * val
                     val *= et
-            for m in range(m_modes):
+            for m in range(off, off + 2 * ng + 1):
                 b_out[g, k, m] *= cmath.exp(complex(0.0, -(m - n_max) * phi))
             # S_N on [0, T]: cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t}
             cs = 2.0 * kp * gap
             s_nodes, s_weights = (s_near, sw_near) if cs < far_c else (f_nodes, f_weights)
+            nn = 2 * ng
             upper = math.acosh(1.0 + decades / cs)
             for _ in range(4):
                 upper = math.acosh(1.0 + (decades + nn * upper) / cs)
@@ -374,10 +379,11 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
 
 @njit(cache=True, parallel=True)
 def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_max,
-                  per_contrast):
+                  per_contrast, nrow):
     """dZ per row r (geometry group[r]): the cylinder factors, the real interaction system
     (1 - H diag(tau)) w = beta in balanced form, and the kappa quadrature.
-    ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast)."""
+    ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast);
+    ``nrow``: the orders |n| <= nrow[r] <= n_max used for row r."""
     n_rows = group.size
     n_k = kappa.shape[1]
     m_modes = 2 * n_max + 1
@@ -390,6 +396,9 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
         dcr = np.empty(n_max + 1)
         cm1 = np.empty(n_max + 1)
         perfect = math.isinf(sb[r])
+        nr = nrow[r]
+        mr = 2 * nr + 1
+        off = n_max - nr
         acc = 0.0
         for k in range(n_k):
             if wk[g, k] == 0.0:
@@ -397,7 +406,7 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
             kp = kappa[g, k]
             x = kp * a[r]
             ex = math.exp(x)
-            for n in range(n_max + 1):
+            for n in range(nr + 1):
                 i_n, k_n = iv[r, k, n], kv[r, k, n]
                 nm1 = 1 if n == 0 else n - 1
                 ip = 0.5 * (iv[r, k, nm1] + iv[r, k, n + 1])
@@ -410,25 +419,25 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
                     contrast = 1.0 if per_contrast else sb[r] - sm[r]
                     dcr[n] = contrast * sm[r] / (x * den) * ip / i_n
                     cm1[n] = -(sb[r] - sm[r]) * ip * k_n / den
-            for m in range(m_modes):
-                beta[m] = iv[r, k, abs(m - n_max)] * ex * b[g, k, m]
+            for m in range(mr):
+                beta[m] = iv[r, k, abs(m - nr)] * ex * b[g, k, m + off]
                 rhs[m, 0] = beta[m].real
                 rhs[m, 1] = beta[m].imag
-                fm = ex * ex * iv[r, k, abs(m - n_max)]
-                for q in range(m_modes):
-                    nq = abs(q - n_max)
-                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * n_max)] * cm1[nq] / kv[r, k, nq]
+                fm = ex * ex * iv[r, k, abs(m - nr)]
+                for q in range(mr):
+                    nq = abs(q - nr)
+                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * nr)] * cm1[nq] / kv[r, k, nq]
                 mat[m, m] += 1.0
             # Gaussian elimination with partial pivoting, two right-hand sides
-            for col in range(m_modes):
+            for col in range(mr):
                 piv = col
                 best = abs(mat[col, col])
-                for rr in range(col + 1, m_modes):
+                for rr in range(col + 1, mr):
                     if abs(mat[rr, col]) > best:
                         best = abs(mat[rr, col])
                         piv = rr
                 if piv != col:
-                    for q in range(m_modes):
+                    for q in range(mr):
                         tmp = mat[col, q]
                         mat[col, q] = mat[piv, q]
                         mat[piv, q] = tmp
@@ -437,31 +446,60 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
                         rhs[col, q] = rhs[piv, q]
                         rhs[piv, q] = tmp
                 inv = 1.0 / mat[col, col]
-                for rr in range(col + 1, m_modes):
+                for rr in range(col + 1, mr):
                     f = mat[rr, col] * inv
                     if f != 0.0:
-                        for q in range(col + 1, m_modes):
+                        for q in range(col + 1, mr):
                             mat[rr, q] -= f * mat[col, q]
                         rhs[rr, 0] -= f * rhs[col, 0]
                         rhs[rr, 1] -= f * rhs[col, 1]
-            for col in range(m_modes - 1, -1, -1):
+            for col in range(mr - 1, -1, -1):
                 s0, s1_ = rhs[col, 0], rhs[col, 1]
-                for q in range(col + 1, m_modes):
+                for q in range(col + 1, mr):
                     s0 -= mat[col, q] * rhs[q, 0]
                     s1_ -= mat[col, q] * rhs[q, 1]
                 rhs[col, 0] = s0 / mat[col, col]
                 rhs[col, 1] = s1_ / mat[col, col]
             modal = 0.0
-            for m in range(m_modes):
-                bm = beta[m_modes - 1 - m]
-                modal += dcr[abs(m - n_max)] * (rhs[m, 0] * bm.real - rhs[m, 1] * bm.imag)
+            for m in range(mr):
+                bm = beta[mr - 1 - m]
+                modal += dcr[abs(m - nr)] * (rhs[m, 0] * bm.real - rhs[m, 1] * bm.imag)
             acc += wk[g, k] * modal * kp * math.sin(kp * L[r]) * math.sin(kp * half[r])
         out[r] = -8.0 * pref[r] ** 2 * a[r] * acc
     return out
 
 
+class _few_threads:
+    """One numba thread for small batches: waking the pool costs more than the work (tens
+    of ms on a loaded machine against ~1 ms for a single model)."""
+
+    def __init__(self, rows: int, threshold: int = 16):
+        self.serial = rows < threshold
+        self.saved = None
+
+    def __enter__(self):
+        if self.serial:
+            self.saved = numba.get_num_threads()
+            numba.set_num_threads(1)
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            numba.set_num_threads(self.saved)
+
+
 _GEOMETRY = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness", "fat_thickness",
              "artery_depth", "artery_offset", "e1", "e2")
+
+
+def mode_count(radius, gap, settings=DEFAULT_ARTERY):
+    """Angular orders kept for a cylinder of ``radius`` whose centre lies ``gap`` below the
+    muscle's top: from q = a / (2 gap - a), the image's reach (truncation error <= ~4e-5 of
+    dZ over Table 1: 3 orders for q <= 0.5, 4 for q <= 0.7, else ``settings.modes``)."""
+    if not settings.adaptive_modes:
+        return np.full(np.shape(radius), settings.modes, dtype=np.int64)
+    q = radius / (2.0 * gap - radius)
+    n = np.where(q <= 0.5, 3, np.where(q <= 0.7, 4, settings.modes))
+    return np.minimum(n, settings.modes).astype(np.int64)
 
 
 def _transforms(keys, amax, settings):
@@ -473,10 +511,13 @@ def _transforms(keys, amax, settings):
     tx, tw = gauss_legendre(settings.t_nodes)
     sx, sw = gauss_legendre(settings.s_nodes)
     fx, fw = gauss_legendre(settings.far_nodes)
-    b, sn = _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, (sm - sf) / (sm + sf),
-                               (sf - ss) / (sf + ss), settings.modes, np.asarray(tx),
-                               np.asarray(tw), np.asarray(sx), np.asarray(sw), np.asarray(fx),
-                               np.asarray(fw), float(settings.far_c), float(settings.t_decades))
+    with _few_threads(len(keys)):
+        b, sn = _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, (sm - sf) / (sm + sf),
+                                   (sf - ss) / (sf + ss), settings.modes, np.asarray(tx),
+                                   np.asarray(tw), np.asarray(sx), np.asarray(sw),
+                                   np.asarray(fx), np.asarray(fw), float(settings.far_c),
+                                   float(settings.t_decades),
+                                   mode_count(amax, h - s1 - d2, settings))
     pref = (1 + g1) * (1 + g2) / (2 * np.pi * ss)
     return kappa, wk, b, sn, pref
 
@@ -491,10 +532,12 @@ def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
     iv[used], kv[used] = scaled_bessels(settings.modes, x[used])
     c = lambda z: np.ascontiguousarray(z, dtype=float)
     e1, e2 = keys[group, 7], keys[group, 8]
-    return _modal_kernel(np.ascontiguousarray(group, dtype=np.int64), kappa, wk, b, sn,
-                         c(radius), c(sigma_blood), c(keys[group, 2]), c(e1 + 0.5 * e2),
-                         c(0.5 * e2), c(pref[group]), iv, kv, settings.modes,
-                         bool(per_contrast))
+    gap = keys[group, 5] - keys[group, 3] - keys[group, 4]
+    with _few_threads(group.size):
+        return _modal_kernel(np.ascontiguousarray(group, dtype=np.int64), kappa, wk, b, sn,
+                             c(radius), c(sigma_blood), c(keys[group, 2]), c(e1 + 0.5 * e2),
+                             c(0.5 * e2), c(pref[group]), iv, kv, settings.modes,
+                             bool(per_contrast), mode_count(radius, gap, settings))
 
 
 def _rows_effect(v, settings, sigma_override=None, interaction=True):

@@ -149,6 +149,12 @@ class ArterySeries:
 
 
 def tetrapolar_impedance_series(params: LayeredWrist | None, artery_radius, sigma_blood,
-                                tolerance: float = 1e-11) -> np.ndarray:
-    """One-call fast path: ``ArterySeries(params).impedance(artery_radius, sigma_blood)``."""
+                                tolerance: float = 1e-11, model: str = "paper") -> np.ndarray:
+    """One-call fast path: ``ArterySeries(params).impedance(artery_radius, sigma_blood)``;
+    ``model="corrected"`` uses ``analytic.artery.CorrectedArterySeries`` instead."""
+    if model == "corrected":
+        from .artery import CorrectedArterySeries
+        return CorrectedArterySeries(params, tolerance).impedance(artery_radius, sigma_blood)
+    if model != "paper":
+        raise ValueError(f"model = {model!r} is not one of: 'paper', 'corrected'")
     return ArterySeries(params, tolerance).impedance(artery_radius, sigma_blood)

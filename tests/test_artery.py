@@ -234,7 +234,7 @@ def test_selectable_by_name():
 def test_compiled_transforms_match_the_numpy_building_blocks():
     keys = np.array([[2.73e-4, 4.327e-2, 0.3518, 2e-3, 0.5e-3, 5.72e-3, 0.0, 10e-3, 10e-3],
                      [1e-3, 4e-2, 0.3, 1.5e-3, 1e-3, 6e-3, -7e-3, 10e-3, 10e-3]])
-    s = artery.DEFAULT_ARTERY
+    s = artery.ArterySettings(adaptive_modes=False)
     kappa, wk, b, sn, _ = artery._transforms(keys, np.array([1.22e-3, 2e-3]), s)
     g1, g2 = reflection_coefficients(keys[:, 0], keys[:, 1], keys[:, 2])
     a = artery.incident_modes(kappa, g1, g2, keys[:, 3], keys[:, 4], keys[:, 5], keys[:, 6],
@@ -251,7 +251,7 @@ def test_compiled_transforms_match_the_numpy_building_blocks():
 def test_compiled_kernel_matches_the_numpy_reference(rng):
     from conftest import table1_sample
     models = table1_sample(rng, 6)
-    fast = artery.artery_effect(models)
+    fast = artery.artery_effect(models, settings=artery.ArterySettings(adaptive_modes=False))
     slow = artery.artery_effect(models, settings=artery.ArterySettings(compiled=False))
     np.testing.assert_allclose(fast, slow, rtol=1e-7)
 
@@ -260,7 +260,7 @@ def test_numerical_convergence(rng):
     """Default rule against a much finer one (more modes, nodes, panels), Table 1 models."""
     from conftest import table1_sample
     models = table1_sample(rng, 8)
-    fine = artery.ArterySettings(modes=10, t_nodes=48, s_nodes=48, far_nodes=48, k_nodes=10,
+    fine = artery.ArterySettings(modes=10, adaptive_modes=False, t_nodes=48, s_nodes=48, far_nodes=48, k_nodes=10,
                                  k_panel_phase=np.pi, k_xmax=36)
     np.testing.assert_allclose(artery.artery_effect(models),
                                artery.artery_effect(models, settings=fine), rtol=1e-4)
@@ -291,3 +291,13 @@ def test_series_rejects_bad_input():
         series.impedance(1e-3, -0.7)
     with pytest.raises(ValueError, match="one geometry"):
         artery.CorrectedArterySeries(NOMINAL.replace(e1=np.array([5e-3, 10e-3])))
+
+
+def test_series_selectable_by_name():
+    from analytic import tetrapolar_impedance_series
+    radius, sigma = np.array([1.0e-3, 1.2e-3]), np.array([0.6, 0.8])
+    np.testing.assert_allclose(
+        tetrapolar_impedance_series(NOMINAL, radius, sigma, model="corrected"),
+        artery.CorrectedArterySeries(NOMINAL).impedance(radius, sigma), rtol=1e-14)
+    with pytest.raises(ValueError, match="model"):
+        tetrapolar_impedance_series(NOMINAL, radius, sigma, model="cable")
