@@ -297,16 +297,37 @@ def _rows_effect_numpy(v, settings, sigma_override=None, interaction=True):
 
 
 def scaled_bessels(n_max, x):
-    """ive(n, x), kve(n, x) for n = 0..n_max + 1 (last axis): K by forward and I by
-    backward recurrence (both stable), from four scipy evaluations."""
-    iv = np.empty(x.shape + (n_max + 2,))
-    kv = np.empty_like(iv)
-    kv[..., 0], kv[..., 1] = special.kve(0, x), special.kve(1, x)
-    for n in range(1, n_max + 1):
-        kv[..., n + 1] = kv[..., n - 1] + (2.0 * n / x) * kv[..., n]
-    iv[..., n_max + 1], iv[..., n_max] = special.ive(n_max + 1, x), special.ive(n_max, x)
-    for n in range(n_max, 0, -1):
-        iv[..., n - 1] = iv[..., n + 1] + (2.0 * n / x) * iv[..., n]
+    """ive(n, x), kve(n, x) for n = 0..n_max + 1 (last axis), x > 0.
+
+    K by forward recurrence from scipy's k0e, k1e (stable); I from the ratios
+    r_n = I_{n+1}/I_n, by the backward recurrence r_n = 1/(2(n+1)/x + r_{n+1}) started far
+    above x (stable), and the Wronskian I_n K_{n+1} + I_{n+1} K_n = 1/x, which gives
+    ive_0 = 1/(x (kve_1 + r_0 kve_0)): two scipy evaluations instead of four."""
+    x = np.asarray(x, float)
+    flat = np.ascontiguousarray(x.ravel())
+    iv, kv = _bessel_recurrences(flat, special.k0e(flat), special.k1e(flat), n_max)
+    return iv.reshape(x.shape + (n_max + 2,)), kv.reshape(x.shape + (n_max + 2,))
+
+
+@njit(cache=True)
+def _bessel_recurrences(x, k0, k1, n_max):
+    m = n_max + 2
+    iv = np.empty((x.size, m))
+    kv = np.empty((x.size, m))
+    ratios = np.empty(m)
+    for i in range(x.size):
+        xi = x[i]
+        kv[i, 0], kv[i, 1] = k0[i], k1[i]
+        for n in range(1, n_max + 1):
+            kv[i, n + 1] = kv[i, n - 1] + (2.0 * n / xi) * kv[i, n]
+        ratio = 0.0
+        for n in range(n_max + 24 + int(2.0 * xi) + 1, -1, -1):
+            ratio = 1.0 / (2.0 * (n + 1) / xi + ratio)
+            if n <= n_max:
+                ratios[n] = ratio
+        iv[i, 0] = 1.0 / (xi * (kv[i, 1] + ratios[0] * kv[i, 0]))
+        for n in range(n_max + 1):
+            iv[i, n + 1] = iv[i, n] * ratios[n]
     return iv, kv
 
 

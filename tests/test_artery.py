@@ -301,3 +301,11 @@ def test_series_selectable_by_name():
         artery.CorrectedArterySeries(NOMINAL).impedance(radius, sigma), rtol=1e-14)
     with pytest.raises(ValueError, match="model"):
         tetrapolar_impedance_series(NOMINAL, radius, sigma, model="cable")
+
+
+def test_scaled_bessels_against_scipy():
+    x = np.geomspace(1e-6, 40.0, 300)
+    iv, kv = artery.scaled_bessels(7, x)
+    for n in range(9):
+        np.testing.assert_allclose(iv[:, n], special.ive(n, x), rtol=1e-12)
+        np.testing.assert_allclose(kv[:, n], special.kve(n, x), rtol=1e-12)
