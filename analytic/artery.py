@@ -37,7 +37,8 @@ angular order.
    produces the interior field C_n A I_n and the outgoing field B K_n with
 
        C_n(x) = sigma_m / x / (sigma_b I_n'(x) K_n(x) - sigma_m I_n(x) K_n'(x)),  x = kappa a,
-       C_n - 1 = -(sigma_b - sigma_m) I_n' K_n / (x (...)) * x,   B/A = (C_n - 1) I_n / K_n.
+       C_n - 1 = -(sigma_b - sigma_m) I_n' K_n / (sigma_b I_n' K_n - sigma_m I_n K_n'),
+       B/A = (C_n - 1) I_n / K_n   (Wronskian I_n K_n' - I_n' K_n = -1/x).
 
    C_n -> 2 sigma_m/(sigma_b + sigma_m) (n >= 1) and -> 1 (n = 0) as x -> 0: the 2-D
    transverse polarisation and the unchanged axial field.
@@ -61,8 +62,10 @@ angular order.
        dZ = -(sigma_b - sigma_m) 8 c^2 a int_0^inf sin(kappa L) sin(kappa e2/2)
             sum_n C_n(x) atot_n(kappa) a_{-n}(kappa) kappa I_n(x) I_n'(x) d kappa.
 
-   Everything is carried in scaled amplitudes (a_n I_n(x), B_n K_n(x)), so no Bessel
-   function over- or underflows.  dZ is exactly zero at zero contrast, odd in the
+   The compiled kernel solves the real, balanced form w_m - sum_n e^{2x} ive_m
+   S_|m+n| (C_n - 1)/kve_n w_n = beta_m, beta_n = I_n a_n / i^n, w_n = I_n A_tot,n / i^n
+   (entries O(1) at every kappa; ive, kve exponentially scaled), and the sum is
+   sum_n (sigma_b - sigma_m) C_n w_n beta_{-n} I_n'/I_n.  dZ is exactly zero at zero contrast, odd in the
    contrast to first order, and bounded as sigma_b -> inf (perfect conductor:
    (sigma_b - sigma_m) C_n -> sigma_m / (x I_n' K_n)).
 
@@ -70,22 +73,21 @@ Numerics (``ArterySettings``, docs/artery.md): kappa on Gauss-Legendre panels in
 x = 2 kappa (rho0 - a) up to ``k_xmax`` (the integrand decays like e^{-x}), panels never
 longer than ``k_panel_phase`` of cos(kappa (e1 + e2)); the alpha/t integrals by
 Gauss-Legendre on [-T, T] ([0, T] for S_N) with T where e^{-c cosh t + N t} has fallen by
-e^{-t_decades}; angular orders |n| <= ``modes``.  Compiled kernels: ``_transforms_kernel``
+e^{-t_decades}; angular orders |n| <= ``mode_count`` (3-6, from the image's reach
+a / (2 Dm - a)).  Measured truncation: ~3e-5 of dZ over Table 1.  Compiled kernels: ``_transforms_kernel``
 (a_n, S_N; geometry only, shared by the rows of a radius or conductivity sweep) and
 ``_modal_kernel``; ``ArterySettings(compiled=False)`` runs the numpy reference code.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
-from scipy import special
-
 import cmath
 import math
+from dataclasses import dataclass
 
 import numba
+import numpy as np
 from numba import njit, prange
+from scipy import special
 
 from .layered import (primary_unit_potential, reflection_coefficients, transmission_kernel)
 from .parameters import LayeredWrist
@@ -108,7 +110,7 @@ class ArterySettings:
     far_nodes: int = 16              # nodes of both where the decay rate c exceeds far_c
     far_c: float = 8.0
     t_decades: float = 34.0
-    chunk_rows: int = 4096
+    chunk_rows: int = 1024           # rows per call of the kernels (numpy reference: 32)
     compiled: bool = True            # numba kernel (False: the numpy reference code)
     adaptive_modes: bool = True      # fewer orders where the image is far (mode_count)
 
@@ -590,7 +592,7 @@ def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySetting
     flat = params.flat()
     out = np.zeros(flat["e1"].size)
     rows = np.flatnonzero(flat["artery_radius"] > 0)
-    step = settings.chunk_rows
+    step = settings.chunk_rows if settings.compiled and interaction else 32
     for s in range(0, rows.size, step):
         r = rows[s:s + step]
         out[r] = _rows_effect({k: val[r] for k, val in flat.items()}, settings,
