@@ -46,12 +46,9 @@ def point_arrays(sens: Sensitivity) -> dict[str, np.ndarray]:
 
 def to_pyvista(mesh, sens: Sensitivity, thresholds=(0.95,)):
     """A pyvista UnstructuredGrid (m) with the cell and point arrays."""
-    import pyvista as pv
+    from .pictures import tet_grid
 
-    t = mesh.t.T
-    cells = np.hstack([np.full((t.shape[0], 1), 4), t]).ravel()
-    grid = pv.UnstructuredGrid(cells, np.full(t.shape[0], pv.CellType.TETRA, np.uint8),
-                               np.ascontiguousarray(mesh.p.T))
+    grid = tet_grid(mesh)
     for name, values in cell_arrays(sens, thresholds).items():
         grid.cell_data[name] = values
     for name, values in point_arrays(sens).items():

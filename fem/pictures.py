@@ -13,12 +13,17 @@ import numpy as np
 PATCH_COLOURS = ["#ff2d2d", "#ff2d2d", "#2d6bff", "#2d6bff"]   # drive pair red, sense blue
 
 
-def _grid_mm(tmesh):
+def tet_grid(mesh, scale: float = 1.0):
+    """A pyvista UnstructuredGrid of a scikit-fem `MeshTet`, coordinates times ``scale``."""
     import pyvista as pv
-    t = tmesh.mesh.t.T
+    t = mesh.t.T
     cells = np.hstack([np.full((t.shape[0], 1), 4), t]).ravel()
     return pv.UnstructuredGrid(cells, np.full(t.shape[0], pv.CellType.TETRA, np.uint8),
-                               np.ascontiguousarray(tmesh.mesh.p.T * 1e3))
+                               np.ascontiguousarray(mesh.p.T * scale))
+
+
+def _grid_mm(tmesh):
+    return tet_grid(tmesh.mesh, 1e3)
 
 
 def _add_electrodes(plotter, tmesh, order=None, lift: float = 0.2):
@@ -48,7 +53,10 @@ def _add_electrodes(plotter, tmesh, order=None, lift: float = 0.2):
         plotter.add_mesh(pv.Sphere(radius=0.7, center=pos * 1e3), color=colour(name))
 
 
-def _screenshot(plotter, path: Path) -> Path:
+def save_screenshot(plotter, path) -> Path:
+    """Write the plotter's PNG to ``path`` under a temporary name, then rename (no
+    half-written picture), and close the plotter."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".part.png")
     plotter.screenshot(str(tmp))
@@ -90,7 +98,7 @@ def render_volume(tmesh, density: np.ndarray, mask: np.ndarray, path, cameras,
                          "cut through the centre, seen from the side", color="black",
                          font_size=12)
         plotter.camera_position = camera
-    return _screenshot(plotter, path)
+    return save_screenshot(plotter, path)
 
 
 def asinh_levels(values: np.ndarray, count: int) -> np.ndarray:
@@ -129,4 +137,4 @@ def render_isopotentials(tmesh, vertex_potential: np.ndarray, path, camera, line
     plotter.add_text("isopotential lines at equal steps of asinh(V / V0), "
                      "V0 = 2 % of the largest", color="black", font_size=10)
     plotter.camera_position = camera
-    return _screenshot(plotter, path)
+    return save_screenshot(plotter, path)

@@ -13,11 +13,8 @@ OPACITY = {"skin": 0.12, "fat": 0.10, "muscle": 0.12}
 
 
 def _grid(tmesh):
-    import pyvista as pv
-    t = tmesh.mesh.t.T
-    cells = np.hstack([np.full((t.shape[0], 1), 4), t]).ravel()
-    grid = pv.UnstructuredGrid(cells, np.full(t.shape[0], pv.CellType.TETRA, np.uint8),
-                               tmesh.mesh.p.T * 1e3)
+    from fem.pictures import tet_grid
+    grid = tet_grid(tmesh.mesh, 1e3)
     grid.cell_data["region"] = tmesh.tissue
     return grid
 
@@ -53,12 +50,8 @@ def render_phantom(phantom, path, window=(1400, 900)) -> Path:
     # from the palmar side, slightly radial and distal, forearm axis upright in the image
     plotter.camera_position = [(-35.0, 75.0, 140.0), (0.0, 3.0, 0.0), (1.0, 0.0, 0.0)]
     plotter.camera.zoom(0.8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part.png")
-    plotter.screenshot(str(tmp))
-    plotter.close()
-    tmp.replace(path)
-    return path
+    from fem.pictures import save_screenshot
+    return save_screenshot(plotter, path)
 
 
 def write_mesh(phantom, path) -> Path:
