@@ -214,6 +214,28 @@ def test_against_the_fem(name, base, change, dz_fem):
     assert artery.artery_effect(base.replace(**change)) == pytest.approx(dz_fem, rel=2e-3)
 
 
+#: dZ (ohm) from the same FEM at "quick" resolution (about 0.1 % below the default at the
+#: nominal case: -1.251297 against -1.252604), Supplementary Table 1 ranges; from the
+#: referee run /tmp/artery/artery_fem_quick.json of issue 9 (SlabArteryFEM(p, "quick"),
+#: 119k-161k tets).  (case, overrides of NOMINAL, sigma_blood, dz_fem, tolerance met)
+FEM_QUICK = [
+    ("nominal 0.3 S/m", {}, 0.3, 0.30171, 3e-3),
+    ("nominal 1.1 S/m", {}, 1.1, -2.037719, 3e-3),
+    ("radius 0.6 mm", {"artery_radius": 0.6e-3, "artery_depth": 5.1e-3}, 0.7, -0.265593, 4e-3),
+    ("radius 3 mm", {"artery_radius": 3e-3, "artery_depth": 7.5e-3}, 1.1, -9.836334, 3e-3),
+    ("top 6 mm", {"artery_depth": 7.22e-3}, 0.7, -1.153248, 3e-3),
+    # artery 0.5 mm under the fat: axial and transverse parts nearly cancel (dZ is a fifth
+    # of the nominal); 2.2 % relative is 0.0055 ohm, 0.44 % of the nominal dZ
+    ("top 3 mm", {"artery_depth": 4.22e-3}, 0.7, -0.253664, 2.5e-2),
+]
+
+
+@pytest.mark.parametrize("name,change,sigma,dz_fem,tol", FEM_QUICK, ids=[r[0] for r in FEM_QUICK])
+def test_against_the_quick_fem(name, change, sigma, dz_fem, tol):
+    got = artery.artery_effect(NOMINAL.replace(sigma_blood=sigma, **change))
+    assert got == pytest.approx(dz_fem, rel=tol)
+
+
 def test_selectable_by_name():
     z = tetrapolar_impedance(NOMINAL, model="corrected", sigma_blood=np.array([0.5, 0.9]))
     expected = artery.layered_impedance(NOMINAL) + artery.artery_effect(
@@ -309,3 +331,43 @@ def test_scaled_bessels_against_scipy():
     for n in range(9):
         np.testing.assert_allclose(iv[:, n], special.ive(n, x), rtol=1e-12)
         np.testing.assert_allclose(kv[:, n], special.kve(n, x), rtol=1e-12)
+
+
+def _quad_complex(f, lim=12.0):
+    re = integrate.quad(lambda t: f(t).real, -lim, lim, limit=500)[0]
+    im = integrate.quad(lambda t: f(t).imag, -lim, lim, limit=500)[0]
+    return re + 1j * im
+
+
+@pytest.mark.parametrize("n", [0, 1, -2, 3])
+def test_outgoing_mode_as_plane_waves(n):
+    """K_n(kappa r) e^{i n theta} = (1/2) int (-i e^alpha)^n e^{i kappa sinh(alpha) Y +
+    kappa cosh(alpha) Z} d alpha above the centre (Z < 0), by adaptive quadrature."""
+    kp = 300.0
+    for r, th in [(2e-3, -1.2), (1e-3, -2.5)]:
+        y, z = r * np.cos(th), r * np.sin(th)
+        got = _quad_complex(lambda al: 0.5 * (-1j * np.exp(al)) ** n
+                            * np.exp(1j * kp * np.sinh(al) * y + kp * np.cosh(al) * z))
+        assert abs(got - special.kv(abs(n), kp * r) * np.exp(1j * n * th)) \
+            <= 1e-10 * special.kv(abs(n), kp * r)
+
+
+@pytest.mark.parametrize("n", [0, 1, -1, 2])
+def test_reflected_mode_re_expanded_on_the_cylinder(n):
+    """The layers' reflection of an outgoing mode n, evaluated directly on r = a by
+    quadrature of its plane waves, against sum_m R_mn I_m(kappa a) e^{i m theta},
+    R_mn = (-i)^n i^m S_{n+m} (the coupling the model solves with)."""
+    kp, gap, a = 300.0, 2.5e-3, 1.5e-3
+    ss, sf, sm, s1, d2 = 2.73e-4, 4.327e-2, 0.3518, 2e-3, 0.5e-3
+    nm = 12
+    sums = artery.image_sums(np.array([[kp]]), np.array([ss]), np.array([sf]), np.array([sm]),
+                             np.array([s1]), np.array([d2]), np.array([gap]), 2 * nm,
+                             artery.ArterySettings(s_nodes=200, far_nodes=200))[0, 0]
+    for th in (0.3, 2.0, -1.0):
+        y, z = a * np.cos(th), a * np.sin(th)
+        direct = _quad_complex(lambda al: 0.5 * (-1j * np.exp(al)) ** n
+                               * artery.stack_reflection(kp * np.cosh(al), ss, sf, sm, s1, d2)
+                               * np.exp(1j * kp * np.sinh(al) * y - kp * np.cosh(al) * (z + 2 * gap)))
+        series = sum((-1j) ** n * 1j ** m * sums[abs(n + m)] * special.iv(abs(m), kp * a)
+                     * np.exp(1j * m * th) for m in range(-nm, nm + 1))
+        assert abs(series - direct) <= 1e-5 * abs(direct)
