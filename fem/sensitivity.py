@@ -12,8 +12,8 @@ to Z up to the linear solver's tolerance, plus two boundary terms where the mode
 the far-field Robin term of a truncated domain (``exterior``: the body beyond the mesh) and
 the contact layers of complete-electrode-model patches (``contact``).  VRD = Re K and
 VXD = Im K; a tissue's resistance (reactance) contribution is the sum of Re c_e (Im c_e)
-over its elements.  The sensitivity volume at a threshold q is the smallest volume whose
-signed contributions reach q of the elements' total: elements taken in order of decreasing
+over its elements.  The sensitivity volume at a threshold q is the set of elements whose
+signed contributions reach q of the elements' total, taken in order of decreasing
 |VRD| (|VXD| for the reactance), regardless of sign (the paper's voxel rule; see
 `Sensitivity.volume_mask`); its extents are measured in a frame (length, width, depth) that
 the caller gives (e.g. the skin's frame under a montage).
@@ -124,11 +124,12 @@ class Sensitivity:
         return self.contribution.real if quantity == "resistance" else self.contribution.imag
 
     def volume_mask(self, threshold: float = 0.95, quantity: str = "resistance") -> np.ndarray:
-        """The smallest volume whose signed ``quantity`` reaches ``threshold`` of the
-        elements' total (bool mask over elements): elements taken in order of decreasing
-        |density| regardless of sign.  On the paper's voxels (equal volumes) this is its
-        order of decreasing |K_i v_i|; on a graded mesh ordering by |c_e| would favour big
-        elements and depend on the mesh, ordering by density does not."""
+        """The elements whose signed ``quantity`` reaches ``threshold`` of the elements'
+        total (bool mask), taken in order of decreasing |density| regardless of sign (where
+        the density has one sign: the smallest such volume).  On the paper's voxels (equal
+        volumes) this is its order of decreasing |K_i v_i|; on a graded mesh ordering by
+        |c_e| would favour big elements and depend on the mesh, ordering by density does
+        not."""
         if not 0 < threshold <= 1:
             raise ValueError(f"threshold = {threshold!r}: allowed range (0, 1]")
         part = self.part(quantity)
