@@ -224,6 +224,9 @@ FEM_QUICK = [
     ("radius 0.6 mm", {"artery_radius": 0.6e-3, "artery_depth": 5.1e-3}, 0.7, -0.265593, 4e-3),
     ("radius 3 mm", {"artery_radius": 3e-3, "artery_depth": 7.5e-3}, 1.1, -9.836334, 3e-3),
     ("top 6 mm", {"artery_depth": 7.22e-3}, 0.7, -1.153248, 3e-3),
+    ("offset 2.5 mm", {"artery_offset": 2.5e-3}, 0.9, -1.729746, 3e-3),
+    ("offset 10 mm", {"artery_offset": 10e-3}, 0.7, -0.302274, 3e-3),
+    ("radius 3 mm, top 3 mm", {"artery_radius": 3e-3, "artery_depth": 6e-3}, 0.7, -5.857211, 3e-3),
     # artery 0.5 mm under the fat: axial and transverse parts nearly cancel (dZ is a fifth
     # of the nominal); 2.2 % relative is 0.0055 ohm, 0.44 % of the nominal dZ
     ("top 3 mm", {"artery_depth": 4.22e-3}, 0.7, -0.253664, 2.5e-2),
