@@ -718,19 +718,10 @@ class CorrectedArterySeries:
 
     def artery_effect(self, artery_radius, sigma_blood) -> np.ndarray:
         """dZ (ohm) for each (radius, blood conductivity) sample."""
-        radius, sigma = np.broadcast_arrays(np.asarray(artery_radius, float),
-                                            np.asarray(sigma_blood, float))
+        from .timeseries import checked_samples
+        radius, sigma = checked_samples(artery_radius, sigma_blood, self.max_radius)
         if radius.size == 0:
             return np.empty(radius.shape)
-        if not np.all(np.isfinite(radius)) or not np.all(np.isfinite(sigma)):
-            raise ValueError("artery_radius and sigma_blood must be finite (NaN or inf found)")
-        if radius.min() <= 0 or radius.max() > self.max_radius * (1 + 1e-12):
-            bad = radius.min() if radius.min() <= 0 else radius.max()
-            raise ValueError(f"artery_radius = {bad:g} m is outside the allowed range "
-                             f"(0, {self.max_radius:g}] m (artery inside the muscle)")
-        if sigma.min() <= 0:
-            raise ValueError(f"sigma_blood = {sigma.min():g} S/m is outside the allowed "
-                             f"range: > 0 S/m")
         basis = self._cheb[0]
         sm = self._v["sigma_muscle"]
         beta = (sigma - sm) / (sigma + sm)

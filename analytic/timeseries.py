@@ -47,6 +47,25 @@ def _basis(values: np.ndarray, lo: float, hi: float, degree: int) -> np.ndarray:
     return np.polynomial.chebyshev.chebvander((2.0 * values - (hi + lo)) / (hi - lo), degree)
 
 
+def checked_samples(artery_radius, sigma_blood, max_radius: float):
+    """Broadcast per-sample radii and blood conductivities, with a ValueError naming the
+    field unless every radius lies in (0, max_radius] m and every conductivity is > 0."""
+    radius, sigma = np.broadcast_arrays(np.asarray(artery_radius, float),
+                                        np.asarray(sigma_blood, float))
+    if radius.size == 0:
+        return radius, sigma
+    if not np.all(np.isfinite(radius)) or not np.all(np.isfinite(sigma)):
+        raise ValueError("artery_radius and sigma_blood must be finite (NaN or inf found)")
+    if radius.min() <= 0 or radius.max() > max_radius * (1 + 1e-12):
+        bad = radius.min() if radius.min() <= 0 else radius.max()
+        raise ValueError(f"artery_radius = {bad:g} m is outside the allowed range "
+                         f"(0, {max_radius:g}] m (artery inside the muscle)")
+    if sigma.min() <= 0:
+        raise ValueError(f"sigma_blood = {sigma.min():g} S/m is outside the allowed "
+                         f"range: > 0 S/m")
+    return radius, sigma
+
+
 class ArterySeries:
     """Tetrapolar impedance of one geometry for many (artery radius, blood conductivity).
 
@@ -119,19 +138,9 @@ class ArterySeries:
     # -- public ---------------------------------------------------------------------------
     def impedance(self, artery_radius, sigma_blood) -> np.ndarray:
         """Tetrapolar impedance (ohm) for each (radius, blood conductivity) sample."""
-        radius, sigma = np.broadcast_arrays(np.asarray(artery_radius, float),
-                                            np.asarray(sigma_blood, float))
+        radius, sigma = checked_samples(artery_radius, sigma_blood, self.max_radius)
         if radius.size == 0:
             return np.empty(radius.shape)
-        if not np.all(np.isfinite(radius)) or not np.all(np.isfinite(sigma)):
-            raise ValueError("artery_radius and sigma_blood must be finite (NaN or inf found)")
-        if radius.min() <= 0 or radius.max() > self.max_radius * (1 + 1e-12):
-            bad = radius.min() if radius.min() <= 0 else radius.max()
-            raise ValueError(f"artery_radius = {bad:g} m is outside the allowed range "
-                             f"(0, {self.max_radius:g}] m (artery inside the muscle)")
-        if sigma.min() <= 0:
-            raise ValueError(f"sigma_blood = {sigma.min():g} S/m is outside the allowed "
-                             f"range: > 0 S/m")
         ratio = self._v["sigma_muscle"] / sigma
         a_lo, a_hi = float(radius.min()), float(radius.max())
         s_lo, s_hi = float(ratio.min()), float(ratio.max())
