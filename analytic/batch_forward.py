@@ -31,6 +31,17 @@ What makes a row cheap:
   row's own (radius, sigma_muscle/sigma_blood) range and interpolated to the samples (the
   `ArterySeries` idea, per row); the layered part and P(lambda), Q(lambda) are batched over
   rows with `analytic.layered`.
+
+``artery_model``: ``"paper"`` (default, the reproduction: the artery term of Supp. Disc.
+5.1 as above) or ``"corrected"`` (issue 9, `analytic.artery`): the same layered part plus
+dZ = beta H(a, beta), beta = (sigma_b - sigma_m)/(sigma_b + sigma_m), with the transforms
+b_n, S_N computed once per distinct wrist geometry (`analytic.artery._transforms`, k rule
+for the geometry's largest radius in the batch) and H = dZ/beta evaluated exactly
+(`analytic.artery._modal(per_contrast=True)`, all rows' nodes in one call) on a
+(7 x 5) Chebyshev grid over each row's own (radius, beta) range, interpolated to the samples
+(the `CorrectedArterySeries` idea, per row; measured against `tetrapolar_impedance(...,
+model="corrected")` on every sample: < 2e-9 ohm, against 1e-6 ohm with a 5 x 3 grid).
+Zero contrast gives exactly the layered R.
 """
 from __future__ import annotations
 
@@ -52,6 +63,8 @@ from .parameters import LayeredWrist
 _ALPHA_STEP = 0.01                  # Womersley-number table spacing
 _M_TABLE = 1 << 14                  # points of the M(a/b) table on [0, 1]
 _CHEB = (6, 6)                      # Chebyshev degrees in radius and in conductivity ratio
+_CHEB_CORRECTED = (6, 4)            # corrected model: degrees in radius and in contrast beta
+ARTERY_MODELS = ("paper", "corrected")
 
 HEMO_FIELDS = tuple(f.name for f in dataclasses.fields(HemodynamicParameters))
 WRIST_FIELDS = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness",
@@ -98,6 +111,36 @@ def _conductivity_kernel(shear, interp, wf, wz, plasma, hct, ratio0, deform, kor
                     t2 = table[1, i] + u * (table[1, i + 1] - table[1, i])
                     cc = (t1 + f * t2) * v3 * inv_r0
                     out[b, t] += wmj / (1.0 + (cc - 1.0) * h)
+
+
+def check_artery_model(artery_model) -> str:
+    """``artery_model`` if it is one of `ARTERY_MODELS`, else ValueError naming the option."""
+    if not isinstance(artery_model, str) or artery_model not in ARTERY_MODELS:
+        raise ValueError(f"artery_model = {artery_model!r} is not one of: "
+                         + ", ".join(repr(m) for m in ARTERY_MODELS))
+    return artery_model
+
+
+def _cheb_interpolate(values, xa, xb, ua, ub):
+    """Tensor Chebyshev interpolation per row: ``values`` (m, na + 1, nb + 1) at the
+    first-kind points ``xa``, ``xb`` -> samples at (ua, ub) (m, n_t) in [-1, 1]."""
+    da, db = xa.size - 1, xb.size - 1
+    ta = np.polynomial.chebyshev.chebvander(xa, da)
+    tb = np.polynomial.chebyshev.chebvander(xb, db)
+    coef = (2.0 / (da + 1)) * (2.0 / (db + 1)) * np.einsum("ia,mij,jb->mab", ta, values, tb)
+    coef[:, 0, :] *= 0.5
+    coef[:, :, 0] *= 0.5
+    va = np.polynomial.chebyshev.chebvander(ua, da)
+    vb = np.polynomial.chebyshev.chebvander(ub, db)
+    return np.einsum("mta,mab,mtb->mt", va, coef, vb)
+
+
+def _row_range(v):
+    """(lo, hi) per row of ``v`` (m, n_t), widened where a row is constant."""
+    lo, hi = v.min(axis=1), v.max(axis=1)
+    pad = np.maximum(1e-7 * np.abs(hi), 1e-12)
+    flat = hi - lo < pad
+    return np.where(flat, lo - pad, lo), np.where(flat, hi + pad, hi)
 
 
 def _as_rows(name: str, value, n: int) -> np.ndarray:
@@ -159,13 +202,17 @@ class BatchForward:
     (the paper's N).  ``n_radial``, ``n_axial``, ``n_fine``: the eq. 20 rule (as
     `RadialPulseModel`).  ``chunk``: rows per block (bounds memory, ~100 MB per 1024).
     ``orientation`` / ``deformation``: the RBC effects of eq. 19 (switchable as in
-    `control_volume_conductivity`).
+    `control_volume_conductivity`).  ``artery_model``: ``"paper"`` or ``"corrected"``
+    (module docstring); ``cheb_degrees`` apply to the paper's model, ``corrected_degrees``
+    (radius, beta) to the corrected one.
     """
 
     def __init__(self, bp_location: str = "local", n_harmonics: int = 50, n_radial: int = 16,
                  n_axial: int = 4, n_fine: int = 96, chunk: int = 1024,
                  orientation: bool = True, deformation: bool = True,
-                 cheb_degrees: tuple[int, int] = _CHEB):
+                 cheb_degrees: tuple[int, int] = _CHEB, artery_model: str = "paper",
+                 corrected_degrees: tuple[int, int] = _CHEB_CORRECTED):
+        check_artery_model(artery_model)
         if bp_location not in ("local", "origin"):
             raise ValueError(f"bp_location = {bp_location!r} is not one of 'local', 'origin'")
         if not (isinstance(n_harmonics, int) and n_harmonics >= 1):
@@ -174,6 +221,11 @@ class BatchForward:
         if not (isinstance(chunk, int) and chunk >= 1):
             raise ValueError(f"chunk = {chunk!r} is outside the allowed range: integer >= 1")
         self.bp_location = bp_location
+        self.artery_model = artery_model
+        self.corrected_degrees = tuple(int(d) for d in corrected_degrees)
+        if len(self.corrected_degrees) != 2 or min(self.corrected_degrees) < 1:
+            raise ValueError(f"corrected_degrees = {corrected_degrees!r}; allowed: two "
+                             "integers >= 1")
         self.cheb_degrees = tuple(int(d) for d in cheb_degrees)
         if len(self.cheb_degrees) != 2 or min(self.cheb_degrees) < 1:
             raise ValueError(f"cheb_degrees = {cheb_degrees!r}; allowed: two integers >= 1")
@@ -343,6 +395,8 @@ class BatchForward:
         phi0 = primary_unit_potential(g["sigma_skin"], g1, g2, g["skin_thickness"],
                                       g["fat_thickness"], rho, s)
         layered = 2.0 * (phi0[:, 0] - phi0[:, 1])
+        if self.artery_model == "corrected":
+            return layered[inv], self._corrected_artery(radius, sigma, wr)
         scale = 2.0 * np.hypot(g["artery_depth"], g["artery_offset"]) - max_radius[first]
         lam, wl = lambda_rule(scale, float(np.max((e1 + e2) / scale)), s)
         pp, q = artery_transforms(lam, g1, g2, g["skin_thickness"], g["fat_thickness"],
@@ -376,3 +430,35 @@ class BatchForward:
         vr = np.polynomial.chebyshev.chebvander(ur, dr)
         zs = np.einsum("mta,mab,mtb->mt", va, coef, vr)
         return layered, zs
+
+    def _corrected_artery(self, radius, sigma, wr):
+        """The corrected artery effect dZ (m, n_t), ohm (module docstring)."""
+        from .artery import _GEOMETRY, DEFAULT_ARTERY, _modal, _transforms
+
+        geometry = np.column_stack([wr[k] for k in _GEOMETRY])
+        keys, group = np.unique(geometry, axis=0, return_inverse=True)
+        group = group.ravel()
+        amax = np.zeros(len(keys))
+        np.maximum.at(amax, group, radius.max(axis=1))
+        kappa, wk, b, sn, pref = _transforms(keys, amax, DEFAULT_ARTERY)
+        sm = wr["sigma_muscle"][:, None]
+        beta = (sigma - sm) / (sigma + sm)
+        da, db = self.corrected_degrees
+        xa, xb = _cheb_points(da), _cheb_points(db)
+        a_lo, a_hi = _row_range(radius)
+        b_lo, b_hi = _row_range(beta)
+        na = 0.5 * (a_hi + a_lo)[:, None] + 0.5 * (a_hi - a_lo)[:, None] * xa[None, :]
+        nb = 0.5 * (b_hi + b_lo)[:, None] + 0.5 * (b_hi - b_lo)[:, None] * xb[None, :]
+        aa = np.broadcast_to(na[:, :, None], (na.shape[0], da + 1, db + 1))
+        bb = np.broadcast_to(nb[:, None, :], aa.shape)
+        smm = np.broadcast_to(sm[:, :, None], aa.shape)
+        ss = smm * (1.0 + bb) / (1.0 - bb)
+        nodes = (da + 1) * (db + 1)
+        # all rows' nodes in one call; the node radii stay inside [a_lo, a_hi] <= amax
+        g = _modal(np.repeat(group, nodes), kappa, wk, b, sn, pref, keys,
+                   np.ascontiguousarray(aa).ravel(), np.ascontiguousarray(ss).ravel(),
+                   DEFAULT_ARTERY, per_contrast=True)
+        h = g.reshape(aa.shape) * (ss + smm)                        # H = dZ / beta
+        ua = (2 * radius - (a_hi + a_lo)[:, None]) / (a_hi - a_lo)[:, None]
+        ub = (2 * beta - (b_hi + b_lo)[:, None]) / (b_hi - b_lo)[:, None]
+        return beta * _cheb_interpolate(h, xa, xb, ua, ub)

@@ -5,7 +5,9 @@ sampling, Pa) into the segment-averaged radial radius and blood conductivity ove
 a BioZ model turns those into the tetrapolar impedance.  The BioZ model is pluggable: any
 callable ``(radius_array, sigma_blood_array) -> complex Z array`` (m, S/m -> ohm, same
 shape) satisfies `BioZModel`; the default is the paper's three-layer analytical model
-through its fast time-series path `analytic.timeseries.ArterySeries`.
+through its fast time-series path `analytic.timeseries.ArterySeries`
+(``artery_model="paper"``), or with the corrected artery term of issue 9
+(``artery_model="corrected"``: `analytic.artery.CorrectedArterySeries`).
 
 Beats are vectorised: pass an (n_beats, n_samples) array.  Everything that does not depend
 on the beat (tree, transfer functions on the batch's harmonics, the BioZ interpolant) is
@@ -34,11 +36,21 @@ class BioZModel(Protocol):
 
 
 class AnalyticBioZ:
-    """The three-layer analytical wrist model (Supp. Disc. 5) for one geometry, fast path."""
+    """The three-layer analytical wrist model (Supp. Disc. 5) for one geometry, fast path.
 
-    def __init__(self, wrist: LayeredWrist | None = None, tolerance: float = 1e-9):
+    ``model``: ``"paper"`` (the paper's artery term, `ArterySeries`) or ``"corrected"``
+    (`analytic.artery.CorrectedArterySeries`)."""
+
+    def __init__(self, wrist: LayeredWrist | None = None, tolerance: float = 1e-9,
+                 model: str = "paper"):
+        from .batch_forward import check_artery_model
+        self.model = check_artery_model(model)
         self.wrist = wrist or LayeredWrist.nominal()
-        self.series = ArterySeries(self.wrist, tolerance)
+        if model == "corrected":
+            from .artery import CorrectedArterySeries
+            self.series = CorrectedArterySeries(self.wrist, tolerance)
+        else:
+            self.series = ArterySeries(self.wrist, tolerance)
 
     def __call__(self, radius, sigma_blood):
         return np.asarray(self.series.impedance(radius, sigma_blood), dtype=complex)
@@ -100,22 +112,28 @@ class ForwardModel:
     ``tree``: ``"single"`` (radial artery alone, pressure given at its origin, no-reflection
     outlet: the paper's dataset set-up) or ``"arm"`` (brachial inlet, arm tree with
     structured-tree outlets).  ``inlet``/``outlet`` override the choice (see
-    `RadialPulseModel`).  ``bioz``: a `BioZModel`; default `AnalyticBioZ(wrist)`.
+    `RadialPulseModel`).  ``bioz``: a `BioZModel`; default `AnalyticBioZ(wrist,
+    model=artery_model)` (``artery_model``: ``"paper"`` or ``"corrected"``).
     """
 
     def __init__(self, hemodynamics: HemodynamicParameters | None = None,
                  wrist: LayeredWrist | None = None, tree: str = "single",
                  bioz: BioZModel | None = None, inlet: str | None = None,
-                 outlet: str | None = None, **pulse_options):
+                 outlet: str | None = None, artery_model: str = "paper", **pulse_options):
+        from .batch_forward import check_artery_model
+        check_artery_model(artery_model)
         if tree not in ("single", "arm"):
             raise ValueError(f"tree = {tree!r} is not one of 'single', 'arm'")
         inlet = inlet or ("radial" if tree == "single" else "brachial")
         outlet = outlet or ("none" if tree == "single" else "structured")
         self.pulse = RadialPulseModel(hemodynamics, inlet, outlet, **pulse_options)
         if bioz is None:
-            bioz = AnalyticBioZ(wrist)
+            bioz = AnalyticBioZ(wrist, model=artery_model)
         elif wrist is not None:
             raise ValueError("give either wrist (for the default analytical BioZ) or bioz")
+        elif artery_model != "paper":
+            raise ValueError("give either artery_model (for the default analytical BioZ) "
+                             "or bioz")
         if not callable(bioz):
             raise ValueError(f"bioz must be callable (radius, sigma_blood) -> Z, got {bioz!r}")
         self.bioz = bioz
@@ -125,7 +143,8 @@ class ForwardModel:
                         "n_radial": int(self.pulse.xr.size),
                         "n_axial": int(self.pulse.wz.size)},
             "bioz": (dataclasses.asdict(bioz.wrist) if isinstance(bioz, AnalyticBioZ)
-                     else repr(bioz))}
+                     else repr(bioz)),
+            "artery_model": (bioz.model if isinstance(bioz, AnalyticBioZ) else None)}
 
     def __call__(self, pressure, fs=None, period=None, fields: bool = False,
                  **options) -> ForwardResult:
@@ -143,7 +162,9 @@ class ForwardModel:
 
 def forward(pressure, fs=None, period=None, hemodynamics: HemodynamicParameters | None = None,
             wrist: LayeredWrist | None = None, tree: str = "single",
-            bioz: BioZModel | None = None, **options) -> ForwardResult:
-    """One call: ``ForwardModel(hemodynamics, wrist, tree, bioz)(pressure, fs, period)``."""
-    return ForwardModel(hemodynamics, wrist, tree, bioz)(pressure, fs=fs, period=period,
-                                                         **options)
+            bioz: BioZModel | None = None, artery_model: str = "paper",
+            **options) -> ForwardResult:
+    """One call: ``ForwardModel(hemodynamics, wrist, tree, bioz, artery_model=...)(pressure,
+    fs, period)``."""
+    return ForwardModel(hemodynamics, wrist, tree, bioz, artery_model=artery_model)(
+        pressure, fs=fs, period=period, **options)

@@ -5,28 +5,47 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def _check_flag(check, value) -> None:
+    """``check(value)``, its ValueError re-worded for the ``--artery-model`` flag."""
+    try:
+        check(value)
+    except ValueError:
+        raise ValueError(f"--artery-model = {value!r} is not one of: paper, corrected") \
+            from None
+
+
+_ARTERY_HELP = ("artery term of the wrist resistance: 'paper' (default, Supp. Disc. 5.1 as "
+                "printed) or 'corrected' (issue 9, analytic.artery, validated against the FEM)")
+
+
 def _cmd_gsa(args) -> int:
+    from analytic.batch_forward import check_artery_model
     from studies.gsa import write_gsa
 
+    _check_flag(check_artery_model, args.artery_model)
     if args.samples < 2:
         raise ValueError(f"--samples = {args.samples} is outside the allowed range: >= 2")
     if args.seed < 0:
         raise ValueError(f"--seed = {args.seed} is outside the allowed range: >= 0")
     paths = write_gsa(args.analysis, args.samples, Path(args.out), data_dir=args.data_dir,
-                      seed=args.seed, progress=not args.quiet, bp_location=args.bp_location)
+                      seed=args.seed, progress=not args.quiet, bp_location=args.bp_location,
+                      artery_model=args.artery_model)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
 
 
 def _cmd_dataset(args) -> int:
+    from analytic.batch_forward import check_artery_model
     from studies.dataset import write_dataset
 
+    _check_flag(check_artery_model, args.artery_model)
     paths = write_dataset(source=args.source, variability=args.variability, n=args.n,
                           out=Path(args.out), data_dir=args.data_dir, seed=args.seed,
                           figure=None if args.figure is None else Path(args.figure),
                           progress=not args.quiet, bp_location=args.bp_location,
-                          vary=None if args.vary is None else args.vary.split(","))
+                          vary=None if args.vary is None else args.vary.split(","),
+                          artery_model=args.artery_model)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -48,6 +67,8 @@ def add_commands(sub) -> None:
     gsa.add_argument("--bp-location", default="local", choices=("local", "origin"),
                      help="where the beat is the pressure: at the watch (default, Supp. "
                           "Disc. 7.1.2) or at the radial origin 21 cm upstream")
+    gsa.add_argument("--artery-model", default="paper", metavar="paper|corrected",
+                     help=_ARTERY_HELP)
     gsa.add_argument("--quiet", action="store_true", help="no progress bars")
     gsa.set_defaults(run=_cmd_gsa)
 
@@ -73,5 +94,7 @@ def add_commands(sub) -> None:
     ds.add_argument("--bp-location", default="local", choices=("local", "origin"),
                      help="where the beat is the pressure: at the watch (default, Supp. "
                           "Disc. 7.1.2) or at the radial origin 21 cm upstream")
+    ds.add_argument("--artery-model", default="paper", metavar="paper|corrected",
+                    help=_ARTERY_HELP)
     ds.add_argument("--quiet", action="store_true", help="no progress bars")
     ds.set_defaults(run=_cmd_dataset)

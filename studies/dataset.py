@@ -6,7 +6,9 @@ Beats come from one source, never mixed: real ABP beats (``source='abp'``,
 (``source='generator'``, `studies.beat_generator.generate_beats`).  Each beat goes through
 the forward model of the paper's synthetic set-up (`analytic.batch_forward.BatchForward`:
 single elastic radial artery, no-reflection outlet, resistance at the same location as the
-BP), with
+BP; ``artery_model``, CLI ``--artery-model``: ``"paper"`` (default, the paper's artery
+term) or ``"corrected"`` (issue 9's `analytic.artery`), recorded in ``attrs['inputs']``
+and ``attrs['artery_model']``), with
 
 * ``variability='none'``: every parameter nominal (Supp. Table 1); the period is the beat's;
 * ``variability='bio'``: the seven biological-variability parameters of 7.1.2 (`BIO_PARAMETERS`:
@@ -34,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward
+from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward, check_artery_model
 from analytic.hemodynamics.parameters import (MMHG, TABLE1_HEART_RATE, TABLE1_HEMO_RANGES)
 from analytic.parameters import TABLE1_RANGES
 
@@ -184,12 +186,19 @@ def draw_parameters(variability: str, n: int, rng: np.random.Generator,
 
 def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int = 0,
                  beats: xr.Dataset | None = None, forward: BatchForward | None = None,
-                 progress: bool = False, vary=None) -> xr.Dataset:
+                 progress: bool = False, vary=None, artery_model: str | None = None
+                 ) -> xr.Dataset:
     """The dataset as an xarray Dataset (see module docstring); ``beats`` overrides the
     source's own loading (a Dataset in `load_beats` layout, labelled by ``source``).
     ``vary`` (with 'bio'): draw only these `BIO_PARAMETERS`, the others nominal,
     "including the period/heart rate" (7.1.2's seven one-parameter test sets: the period
-    is 1 / nominal heart rate unless ``heart_rate`` is varied)."""
+    is 1 / nominal heart rate unless ``heart_rate`` is varied).  ``artery_model``: "paper"
+    (default) or "corrected" (or that of ``forward``)."""
+    if artery_model is not None:
+        check_artery_model(artery_model)
+        if forward is not None and forward.artery_model != artery_model:
+            raise ValueError(f"artery_model = {artery_model!r} but forward has artery_model "
+                             f"= {forward.artery_model!r}; give one of them")
     if source not in SOURCES:
         raise ValueError(f"source = {source!r} is not one of {SOURCES}")
     if variability not in VARIABILITIES:
@@ -204,7 +213,7 @@ def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int
     period = 1.0 / drawn["heart_rate"] if variability == "bio" else T
     hemo = {k: v for k, v in drawn.items() if k in HEMO_FIELDS}
     wrist = {k: v for k, v in drawn.items() if k in WRIST_FIELDS}
-    forward = forward or BatchForward("local")
+    forward = forward or BatchForward("local", artery_model=artery_model or "paper")
     t1 = time.perf_counter()
     out = forward(p, period, hemo, wrist, progress=progress)
     model_seconds = time.perf_counter() - t1
@@ -249,12 +258,14 @@ def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int
               "data_dir": None if data_dir is None else str(data_dir),
               "model": "analytic.batch_forward.BatchForward",
               "bp_location": forward.bp_location, "n_harmonics": forward.n_harmonics,
+              "artery_model": forward.artery_model,
               "bio_parameters": [dict(vars(b), sd=b.sd) for b in BIO_PARAMETERS]}
     ds.attrs.update(
         title=f"synthetic BP -> resistance dataset (source {source}, variability "
               f"{variability})",
         inputs=json.dumps(inputs), counts=json.dumps(counts, default=str),
         data_dir=info["beats_data_dir"], package_version=pkg,
+        artery_model=forward.artery_model,
         seconds=time.perf_counter() - t0, model_seconds=model_seconds,
         created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     assert not any(np.isnan(ds[v].values).any() for v in ds.data_vars
@@ -305,9 +316,11 @@ def plot_dataset(ds: xr.Dataset, path: Path, seed: int = 0, n_overlay: int = 100
 
 def write_dataset(source: str, variability: str, n: int, out, data_dir=None, seed: int = 0,
                   figure=None, progress: bool = True, bp_location: str = "local",
-                  vary=None) -> dict[str, Path]:
+                  vary=None, artery_model: str = "paper") -> dict[str, Path]:
     """Build the dataset and write ``out`` (NetCDF, atomically) and its figure (PNG; default
-    next to ``out`` with the same stem).  Inputs are validated before any work."""
+    next to ``out`` with the same stem).  ``artery_model``: "paper" (default) or
+    "corrected".  Inputs are validated before any work."""
+    check_artery_model(artery_model)
     out = Path(out)
     if out.suffix != ".nc":
         raise ValueError(f"out = {str(out)!r} must end in .nc (NetCDF)")
@@ -325,7 +338,7 @@ def write_dataset(source: str, variability: str, n: int, out, data_dir=None, see
     _check_int("n", n, 1)
     _check_int("seed", seed, 0)
     vary = _check_vary(variability, vary)
-    forward = BatchForward(bp_location)
+    forward = BatchForward(bp_location, artery_model=artery_model)
     ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, forward=forward,
                       progress=progress, vary=vary)
     write_atomically(out, lambda tmp: ds.to_netcdf(tmp))

@@ -23,6 +23,9 @@ Supp. Tables 2-3) and how it is done here:
   the mean of R itself is dominated by the skin thickness (64-913 ohm over Table 1's
   1.5-2.5 mm), unlike Supp. Table 3, whose mean-resistance indices match the artery part;
   see docs/datasets_and_gsa.md;
+* artery model (``artery_model``, CLI ``--artery-model``): ``"paper"`` (default, the
+  paper's artery term) or ``"corrected"`` (issue 9's `analytic.artery`), the resistance
+  through `BatchForward(artery_model=...)`; recorded in ``gsa.json`` and ``local.nc``;
 * estimator: SALib's Saltelli scheme without second-order terms (Sobol' sequence, N (D + 2)
   model evaluations: N = 100,000 gives the paper's 1.5M evaluations for 13 parameters and
   700k for 5) and SALib's first/total-order estimators with bootstrap confidence
@@ -45,7 +48,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward
+from analytic.batch_forward import HEMO_FIELDS, WRIST_FIELDS, BatchForward, check_artery_model
 from analytic.hemodynamics.parameters import TABLE1_HEART_RATE, TABLE1_HEMO_RANGES
 from analytic.parameters import TABLE1_RANGES
 
@@ -235,32 +238,52 @@ def load_bp_beats(data_dir=None) -> xr.Dataset:
     return ds
 
 
+def _forward_for(forward: BatchForward | None, artery_model: str | None) -> BatchForward:
+    """``forward`` (its artery model must be ``artery_model`` when both are given) or a new
+    `BatchForward` with ``artery_model`` (default "paper")."""
+    if artery_model is not None:
+        check_artery_model(artery_model)
+    if forward is None:
+        return BatchForward(artery_model=artery_model or "paper")
+    if artery_model is not None and forward.artery_model != artery_model:
+        raise ValueError(f"artery_model = {artery_model!r} but forward has artery_model = "
+                         f"{forward.artery_model!r}; give one of them")
+    return forward
+
+
 def run_gsa(kind: str, samples: int, beats: xr.Dataset | None = None, data_dir=None,
-            seed: int = 0, progress: bool = False, forward: BatchForward | None = None
-            ) -> tuple[pd.DataFrame, dict]:
-    """Sobol indices of the ``kind`` ('conductivity' or 'resistance') features; see module."""
+            seed: int = 0, progress: bool = False, forward: BatchForward | None = None,
+            artery_model: str | None = None) -> tuple[pd.DataFrame, dict]:
+    """Sobol indices of the ``kind`` ('conductivity' or 'resistance') features; see module.
+    ``artery_model``: "paper" (default) or "corrected" (or that of ``forward``)."""
     if kind not in ANALYSES:
         raise ValueError(f"analysis = {kind!r} is not one of {sorted(ANALYSES)}")
+    forward = _forward_for(forward, artery_model)
     beats = beats if beats is not None else load_bp_beats(data_dir)
-    sampler = _ForwardSampler(kind, ANALYSES[kind], beats, forward or BatchForward())
+    sampler = _ForwardSampler(kind, ANALYSES[kind], beats, forward)
     table, info = sobol_indices(ANALYSES[kind], sampler, samples, seed=seed,
                                 progress=progress)
     info.update(analysis=kind, n_beats=int(beats.sizes["beat"]),
                 bp_data_dir=str(beats.attrs.get("data_dir", "")),
                 parameters=[vars(p) for p in ANALYSES[kind]],
+                artery_model=sampler.forward.artery_model,
                 model=f"analytic.batch_forward.BatchForward(bp_location="
-                      f"{sampler.forward.bp_location!r})")
+                      f"{sampler.forward.bp_location!r}, artery_model="
+                      f"{sampler.forward.artery_model!r})")
     return table, info
 
 
-def local_sensitivity(beats: xr.Dataset, forward: BatchForward | None = None) -> xr.Dataset:
+def local_sensitivity(beats: xr.Dataset, forward: BatchForward | None = None,
+                      artery_model: str | None = None) -> xr.Dataset:
     """Waveforms and features with each parameter at its minimum, nominal and maximum.
 
     Parameters: those of both analyses and the radial length scaling (Fig. 2b iii).
     Returns a Dataset (parameter, level, phase): ``sigma_blood`` (S/m), ``resistance``
     (ohm), ``value`` (the parameter value, SI; for bp the beat's mean pressure, Pa), and the
-    features of both waveforms (``sigma_<feature>``, ``resistance_<feature>``)."""
-    forward = forward or BatchForward()
+    features of both waveforms (``sigma_<feature>``, ``resistance_<feature>``).
+    ``artery_model``: "paper" (default) or "corrected" (or that of ``forward``); recorded in
+    ``attrs['artery_model']``."""
+    forward = _forward_for(forward, artery_model)
     params = {p.name: p for p in CONDUCTIVITY_PARAMETERS + RESISTANCE_PARAMETERS}
     params["radial_length_scaling"] = _hemo("radial_length_scaling", "Radial length scaling")
     names = list(params)
@@ -315,6 +338,7 @@ def local_sensitivity(beats: xr.Dataset, forward: BatchForward | None = None) ->
             ds[f"{src}_{k}"] = (("parameter", "level"), v.reshape(len(names), 3))
     ds.attrs["bp_beats"] = json.dumps([int(b) for b in bp_levels])
     ds.attrs["nominal_period_s"] = 1.0 / HEART_RATE.nominal
+    ds.attrs["artery_model"] = forward.artery_model
     return ds
 
 
@@ -379,9 +403,12 @@ def plot_local(ds: xr.Dataset, variable: str, path: Path, names=None) -> None:
 
 
 def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
-              progress: bool = True, bp_location: str = "local") -> dict[str, Path]:
+              progress: bool = True, bp_location: str = "local",
+              artery_model: str = "paper") -> dict[str, Path]:
     """Run the ``kind`` analysis and write DIR/sobol.csv, sobol.png, local.nc, local.png and
-    gsa.json (provenance).  ``bp_location``: see `BatchForward`.  Returns the paths."""
+    gsa.json (provenance).  ``bp_location``, ``artery_model`` ("paper" or "corrected"):
+    see `BatchForward`.  Returns the paths."""
+    check_artery_model(artery_model)
     if kind not in ANALYSES:
         raise ValueError(f"analysis = {kind!r} is not one of {sorted(ANALYSES)}")
     if not (isinstance(samples, (int, np.integer)) and samples >= 2):
@@ -389,7 +416,7 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out = {str(out)!r} exists and is not a folder")
-    forward = BatchForward(bp_location)
+    forward = BatchForward(bp_location, artery_model=artery_model)
     beats = load_bp_beats(data_dir)
     table, info = run_gsa(kind, samples, beats, seed=seed, progress=progress, forward=forward)
     local = local_sensitivity(beats, forward)
@@ -400,7 +427,8 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
     write_atomically(paths["sobol_csv"], lambda tmp: table.to_csv(tmp, index=False,
                                                                   float_format="%.6e"))
     plot_sobol(table, ANALYSES[kind], paths["sobol_png"],
-               f"Sobol indices, {kind} ({info['evaluations']:,} evaluations)")
+               f"Sobol indices, {kind} ({info['evaluations']:,} evaluations, "
+               f"{artery_model} artery model)")
     try:
         from importlib.metadata import version
         pkg = version("wrist-bioz")
