@@ -579,6 +579,15 @@ def _rows_effect(v, settings, sigma_override=None, interaction=True):
                   np.asarray(sb, float), settings)
 
 
+def _with_artery(params: LayeredWrist | None, overrides: dict):
+    """(params with ``overrides``, its flat fields, the rows that have an artery)."""
+    params = params or LayeredWrist.nominal()
+    if overrides:
+        params = params.replace(**overrides)
+    flat = params.flat()
+    return params, flat, np.flatnonzero(flat["artery_radius"] > 0)
+
+
 def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySettings = DEFAULT_ARTERY,
                   interaction: bool = True, **overrides):
     """The artery's effect dZ = Z - Z(sigma_blood = sigma_muscle) (ohm), corrected model.
@@ -586,12 +595,8 @@ def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySetting
     Same API and broadcasting as ``analytic.layered.tetrapolar_impedance``.
     ``interaction=False`` drops the cylinder's interaction with the layers (step 4).
     """
-    params = params or LayeredWrist.nominal()
-    if overrides:
-        params = params.replace(**overrides)
-    flat = params.flat()
+    params, flat, rows = _with_artery(params, overrides)
     out = np.zeros(flat["e1"].size)
-    rows = np.flatnonzero(flat["artery_radius"] > 0)
     step = settings.chunk_rows if settings.compiled and interaction else 32
     for s in range(0, rows.size, step):
         r = rows[s:s + step]
@@ -604,12 +609,8 @@ def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySetting
 def saturated_effect(params: LayeredWrist | None = None, *,
                      settings: ArterySettings = DEFAULT_ARTERY, **overrides):
     """dZ of a perfectly conducting artery (sigma_b -> inf), the bound of the saturation."""
-    params = params or LayeredWrist.nominal()
-    if overrides:
-        params = params.replace(**overrides)
-    flat = params.flat()
+    params, flat, rows = _with_artery(params, overrides)
     out = np.zeros(flat["e1"].size)
-    rows = np.flatnonzero(flat["artery_radius"] > 0)
     if rows.size:
         v = {k: val[rows] for k, val in flat.items()}
         out[rows] = _rows_effect(v, settings, sigma_override=np.full(rows.size, np.inf))

@@ -419,17 +419,9 @@ class BatchForward:
         k0, rt = artery_bessel_terms(lam[:, None, :], na[:, :, None])  # (m, deg+1, L)
         den = (k0 + q[:, None, :])[:, :, None, :] + nr[:, None, :, None] * rt[:, :, None, :]
         vals = np.sum(numer[:, None, None, :] / den, axis=-1)           # (m, da+1, dr+1)
-        ta = np.polynomial.chebyshev.chebvander(xa, da)
-        tr = np.polynomial.chebyshev.chebvander(xr, dr)
-        coef = (2.0 / (da + 1)) * (2.0 / (dr + 1)) * np.einsum("ia,mij,jb->mab", ta, vals, tr)
-        coef[:, 0, :] *= 0.5
-        coef[:, :, 0] *= 0.5
         ua = (2 * radius - (a_hi + a_lo)[:, None]) / (a_hi - a_lo)[:, None]
         ur = (2 * ratio - (r_hi + r_lo)[:, None]) / (r_hi - r_lo)[:, None]
-        va = np.polynomial.chebyshev.chebvander(ua, da)                 # (m, nt, da+1)
-        vr = np.polynomial.chebyshev.chebvander(ur, dr)
-        zs = np.einsum("mta,mab,mtb->mt", va, coef, vr)
-        return layered, zs
+        return layered, _cheb_interpolate(vals, xa, xr, ua, ur)
 
     def _corrected_artery(self, radius, sigma, wr):
         """The corrected artery effect dZ (m, n_t), ohm (module docstring)."""

@@ -184,7 +184,7 @@ def _exterior_term(system: ElectrodeSystem, gamma: dict, u1, u2, order: int) -> 
 
 
 def sensitivity(system: ElectrodeSystem, gamma: dict, configuration,
-                far_field_order: int | None = None, tol: float = 1e-10,
+                far_field_order: int = 2, tol: float = 1e-10,
                 method: str = "auto") -> Sensitivity:
     """Element contributions of ``configuration`` (I+, I-, V+, V-) on ``system``'s mesh for
     admittivities ``gamma`` {region: S/m}: two solves, unit current through each pair."""
@@ -197,8 +197,6 @@ def sensitivity(system: ElectrodeSystem, gamma: dict, configuration,
         raise ValueError(f"configuration {conf}: point electrode(s) {sorted(driven_points)} "
                          f"both drive and sense; the density is infinite there")
     drive, sense = {conf[0]: 1.0, conf[1]: -1.0}, {conf[2]: 1.0, conf[3]: -1.0}
-    if far_field_order is None:
-        far_field_order = 2
     s1, s2 = system.solve(gamma, [drive, sense], far_field_order, tol, method)
     ops = system.ops
     tmesh = ops.tmesh

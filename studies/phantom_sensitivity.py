@@ -1,14 +1,12 @@
 """Sensitivity of a wrist phantom's configuration: tissue contributions and volumes.
 
 `phantom_sensitivity` runs the two reciprocal solves of `fem.sensitivity` on a meshed
-phantom; `contributions_rows` and `volume_rows` are the tables of ``wrist-bioz
+phantom; `Sensitivity.contributions_table` and `volume_rows` are the tables of ``wrist-bioz
 sensitivity`` (contributions.csv, volume.csv), with extents measured in the skin's frame
 under the montage's centre (length along the forearm, width along the skin, depth along
 the inward normal).
 """
 from __future__ import annotations
-
-import numpy as np
 
 from fem.assemble import TissueOperators
 from fem.electrodes import ElectrodeSystem
@@ -30,12 +28,6 @@ def phantom_sensitivity(phantom, frequency: float, config: str = "a",
     return sensitivity(system, gamma, quad, tol=tol, method=method)
 
 
-def contributions_rows(sens: Sensitivity) -> list[dict]:
-    """contributions.csv rows: per mesh region (radial_artery, ulnar_artery, vein, tendon,
-    ... kept apart, as Supplementary Table 5 does) and the total."""
-    return sens.contributions_table()
-
-
 def volume_rows(sens: Sensitivity, phantom, thresholds=THRESHOLDS) -> list[dict]:
     """volume.csv rows {quantity, threshold, length_mm, width_mm, depth_mm, volume_mm3,
     elements}: the sensitivity volume of each quantity and threshold and its extents in
@@ -52,13 +44,3 @@ def volume_rows(sens: Sensitivity, phantom, thresholds=THRESHOLDS) -> list[dict]
                          "volume_mm3": float(sens.volume[mask].sum() / MM ** 3),
                          "elements": int(mask.sum())})
     return rows
-
-
-def region_share(sens: Sensitivity, region: str, quantity: str = "resistance") -> float:
-    """Percent of Re Z (or Im Z) contributed by ``region`` (NaN if the mesh lacks it)."""
-    c = sens.by_region().get(region)
-    if c is None:
-        return float("nan")
-    part, whole = (c.real, sens.impedance.real) if quantity == "resistance" else \
-        (c.imag, sens.impedance.imag)
-    return float(100 * part / whole) if whole != 0 else float("nan")
