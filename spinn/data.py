@@ -1,0 +1,459 @@
+"""sPINN data: load a `studies.dataset` NetCDF, split it per subject, apply the paper's
+preprocessing (Supp. Disc. 7.1.3) and normalise.
+
+Steps, in the paper's order (7.1.3 steps 2-5):
+
+1. **Splits without leakage** (step 2).  The unit is the subject (``subject_key``:
+   ``"subject"``, default, the master record of a multi-segment recording, or ``"record"``;
+   one patient may own several records of the shared ABP data, so "test-exclusive" means
+   "exclusive records").  A configurable set of subjects (``test_subjects`` by name and/or
+   ``n_test_subjects`` drawn at random among the others, never the synthetic ``generator``
+   subject) goes entirely to ``test_subjects``.  For every other subject the distinct source
+   beats (``beat_index``, in source order) are cut into ``blocks`` equal parts (the paper's
+   thirds) and one contiguous window of about ``val_fraction + test_fraction`` of each part,
+   at a random place, goes to validation and test; the rest is training.  Copies of one
+   source beat (``variability='bio'`` datasets reuse beats with new parameters) always land
+   in the same split.
+2. **PCA reconstruction filters** (steps 3-4).  A ``pca_resistance``-dimensional PCA (10 in
+   the paper) is fitted on the *training* resistance beats only; every beat of every split is
+   projected and reconstructed, its relative error E = |x - x_hat| / |x| computed, and beats
+   with E above the ``filter_percentile`` (95) of the *training* errors are discarded from
+   all splits.  The same is then done for BP with a ``pca_bp``-dimensional PCA (8) on the
+   remaining training beats.  As in the paper the kept beats are the original signals; with
+   ``project = true`` they are replaced by their PCA reconstructions (a denoising variant).
+   The paper applied these filters to its experimental data only ("not used for the
+   synthetic data"); ``filter_percentile = 100`` and ``pca_* = 0`` turn them off.
+3. **Mean removal and augmented inputs** (step 5): the encoder sees R - mean(R), divided by
+   one training-split scale; y = [period, mean resistance, *metadata] (metadata: any
+   per-beat variables of the dataset, e.g. ``young_modulus``), each column standardised
+   with training-split mean and sd (sd 1 where a column is constant).  BP is standardised
+   with the training-split mean and sd of all samples.
+
+All constants (normalisation, PCA filters, thresholds, counts, the data options and the
+seed) are in ``SpinnData.scales`` (JSON-serialisable) so a saved model can rebuild the same
+splits from the same file (`load_spinn_data` with ``scales["data_config"]`` and
+``scales["seed"]``) and apply the same filters to new data.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+#: config["data"] options and their defaults (see module docstring)
+DATA_DEFAULTS: dict = {
+    "pca_resistance": 10,        # PCA dimensions of the resistance filter (0: no filter)
+    "pca_bp": 8,                 # PCA dimensions of the BP filter (0: no filter)
+    "filter_percentile": 95.0,   # discard beats above this percentile of train PCA errors
+    "project": False,            # replace kept beats by their PCA reconstructions
+    "val_fraction": 0.1,         # per subject, contiguous validation blocks
+    "test_fraction": 0.1,        # per subject, contiguous test blocks
+    "blocks": 3,                 # parts per subject, one val/test window in each (thirds)
+    "subject_key": "subject",    # "subject" or "record": the unit of the splits
+    "test_subjects": [],         # subjects only in SpinnData.test_subjects (names)
+    "n_test_subjects": 0,        # further test-exclusive subjects drawn at random
+    "metadata": [],              # per-beat dataset variables appended to y
+    "max_beats": 0,              # use a random subset of this many beats (0: all)
+}
+
+SUBJECT_KEYS = ("subject", "record")
+GENERATOR_SUBJECT = "generator"
+
+
+def _bad(name, value, allowed) -> ValueError:
+    return ValueError(f"data.{name} = {value!r} is outside the allowed range: {allowed}")
+
+
+def check_data_config(config: dict | None) -> dict:
+    """config["data"] merged over `DATA_DEFAULTS`, validated (unknown keys and values out of
+    range raise ValueError naming the key)."""
+    data = dict((config or {}).get("data", {}) or {})
+    unknown = sorted(set(data) - set(DATA_DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown key(s) in [data]: {unknown}; allowed: "
+                         f"{sorted(DATA_DEFAULTS)}")
+    c = {**DATA_DEFAULTS, **data}
+
+    def integer(name, low):
+        v = c[name]
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+            raise _bad(name, v, f"integer >= {low}")
+        c[name] = int(v)
+
+    def fraction(name, low, high):
+        v = c[name]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
+            raise _bad(name, v, f"number in [{low}, {high}]")
+        c[name] = float(v)
+
+    def names(name):
+        v = c[name]
+        if isinstance(v, str) or not all(isinstance(s, str) for s in v):
+            raise _bad(name, v, "a list of strings")
+        c[name] = list(v)
+
+    integer("pca_resistance", 0)
+    integer("pca_bp", 0)
+    integer("blocks", 1)
+    integer("n_test_subjects", 0)
+    integer("max_beats", 0)
+    fraction("filter_percentile", 50.0, 100.0)
+    fraction("val_fraction", 0.0, 0.5)
+    fraction("test_fraction", 0.0, 0.5)
+    if c["val_fraction"] + c["test_fraction"] >= 0.9:
+        raise _bad("val_fraction + test_fraction", c["val_fraction"] + c["test_fraction"],
+                   "< 0.9 (training needs the rest)")
+    if not isinstance(c["project"], bool):
+        raise _bad("project", c["project"], "true or false")
+    if c["subject_key"] not in SUBJECT_KEYS:
+        raise _bad("subject_key", c["subject_key"], f"one of {SUBJECT_KEYS}")
+    names("test_subjects")
+    names("metadata")
+    for m in c["metadata"]:
+        if m in ("period", "resistance", "bp", "sbp", "dbp"):
+            raise _bad("metadata", m, "per-beat variables other than period, bp, "
+                       "resistance, sbp, dbp (period and mean resistance are always in y)")
+    return c
+
+
+@dataclass
+class BeatSplit:
+    """One split: beats (rows) with their BP, resistance, period and augmented inputs."""
+
+    resistance: np.ndarray       # (n, L) ohm, after the PCA reconstruction filter
+    bp: np.ndarray               # (n, L) Pa, after the PCA filter
+    period: np.ndarray           # (n,) s
+    mean_resistance: np.ndarray  # (n,) ohm
+    aug: np.ndarray              # (n, k) y = [period, mean resistance, metadata], normalised
+    subject: np.ndarray          # (n,) str
+    beat_index: np.ndarray       # (n,) int, index of the beat in its source dataset
+    record: np.ndarray = None    # (n,) str
+    row: np.ndarray = None       # (n,) int, row in the concatenated input file(s)
+
+    @property
+    def n(self) -> int:
+        """Number of beats."""
+        return int(self.bp.shape[0])
+
+    @property
+    def sbp(self) -> np.ndarray:
+        """(n,) Pa, systolic = maximum of each beat."""
+        return self.bp.max(axis=1)
+
+    @property
+    def dbp(self) -> np.ndarray:
+        """(n,) Pa, diastolic = minimum of each beat."""
+        return self.bp.min(axis=1)
+
+    def take(self, idx) -> "BeatSplit":
+        """The beats ``idx`` (indices or boolean mask) as a new split."""
+        return replace(self, **{f.name: getattr(self, f.name)[idx] for f in fields(self)
+                                if getattr(self, f.name) is not None})
+
+
+@dataclass
+class SpinnData:
+    """Train / validation / test splits, test-exclusive subjects and their constants."""
+
+    train: BeatSplit
+    val: BeatSplit
+    test: BeatSplit
+    test_subjects: BeatSplit     # test-exclusive subjects (may be empty)
+    scales: dict                 # JSON-serialisable constants, saved with the model
+    source: str                  # dataset path(s), ";"-joined
+    phase: np.ndarray = None     # (L,) t / period of the samples
+
+    def normalise_resistance(self, r) -> np.ndarray:
+        """(.., L) ohm -> mean-removed, scaled encoder input."""
+        r = np.asarray(r, dtype=float)
+        return (r - r.mean(axis=-1, keepdims=True)) / self.scales["resistance_scale"]
+
+    def denormalise_resistance(self, x, mean_resistance) -> np.ndarray:
+        """Inverse of `normalise_resistance` given each beat's mean resistance (ohm)."""
+        x = np.asarray(x, dtype=float)
+        return x * self.scales["resistance_scale"] + np.asarray(mean_resistance)[..., None]
+
+    def normalise_bp(self, p) -> np.ndarray:
+        """Pa -> standardised BP (training mean and sd)."""
+        return (np.asarray(p, dtype=float) - self.scales["bp_mean"]) / self.scales["bp_scale"]
+
+    def denormalise_bp(self, y) -> np.ndarray:
+        """Standardised BP -> Pa."""
+        return np.asarray(y, dtype=float) * self.scales["bp_scale"] + self.scales["bp_mean"]
+
+    def splits(self) -> dict[str, BeatSplit]:
+        """The four splits by name."""
+        return {"train": self.train, "val": self.val, "test": self.test,
+                "test_subjects": self.test_subjects}
+
+
+@dataclass
+class PCAFilter:
+    """PCA reconstruction filter: ``mean`` (L,) and orthonormal ``components`` (k, L)."""
+
+    mean: np.ndarray
+    components: np.ndarray
+
+    @classmethod
+    def fit(cls, x: np.ndarray, k: int) -> "PCAFilter":
+        """Fit a k-dimensional PCA to the rows of ``x`` (n, L); needs n > k."""
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or k > min(x.shape[0] - 1, x.shape[1]):
+            raise ValueError(f"PCA dimension k = {k} is outside the allowed range: <= "
+                             f"min(n_train - 1, L) = {min(x.shape[0] - 1, x.shape[1])}")
+        mean = x.mean(axis=0)
+        _, _, vt = np.linalg.svd(x - mean, full_matrices=False)
+        return cls(mean, vt[:k].copy())
+
+    def reconstruct(self, x) -> np.ndarray:
+        """Project rows onto mean + span(components) and back."""
+        d = np.asarray(x, dtype=float) - self.mean
+        return self.mean + (d @ self.components.T) @ self.components
+
+    def error(self, x) -> np.ndarray:
+        """Relative reconstruction error |x - x_hat| / |x| per row (7.1.3 step 3)."""
+        x = np.asarray(x, dtype=float)
+        return (np.linalg.norm(x - self.reconstruct(x), axis=-1)
+                / np.maximum(np.linalg.norm(x, axis=-1), np.finfo(float).tiny))
+
+    def to_json(self) -> dict:
+        return {"mean": self.mean.tolist(), "components": self.components.tolist()}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "PCAFilter":
+        return cls(np.asarray(d["mean"], float), np.asarray(d["components"], float))
+
+
+# -- loading ---------------------------------------------------------------------------------
+
+_REQUIRED = ("bp", "resistance", "period", "beat_index")
+
+
+def _paths(path) -> list[Path]:
+    items = [path] if isinstance(path, (str, os.PathLike)) else list(path)
+    if not items:
+        raise ValueError("data path list is empty; allowed: one or more NetCDF files")
+    out = []
+    for p in items:
+        p = Path(p)
+        if not p.is_file():
+            raise ValueError(f"data = {str(p)!r} does not exist (a NetCDF written by "
+                             "`wrist-bioz dataset`)")
+        out.append(p)
+    return out
+
+
+def _read(paths: list[Path], cfg: dict) -> dict:
+    """Concatenate the variables the sPINN needs from one or more dataset files."""
+    import xarray as xr
+
+    cols: dict[str, list] = {k: [] for k in (*_REQUIRED, "subject", "record", "file",
+                                             *cfg["metadata"])}
+    phase = None
+    for i, p in enumerate(paths):
+        try:
+            ds = xr.open_dataset(p)
+        except Exception as exc:                      # not NetCDF, truncated, ...
+            raise ValueError(f"data = {str(p)!r} is not a readable NetCDF dataset: {exc}"
+                             ) from None
+        with ds:
+            missing = [k for k in (*_REQUIRED, "subject", "record", *cfg["metadata"])
+                       if k not in ds.variables]
+            if missing:
+                raise ValueError(f"data = {str(p)!r} lacks variable(s) {missing}; allowed "
+                                 "metadata: per-beat variables of the dataset")
+            if phase is None:
+                phase = np.asarray(ds["phase"].values, float) if "phase" in ds else None
+            for k in _REQUIRED:
+                cols[k].append(np.asarray(ds[k].values))
+            for k in ("subject", "record"):
+                cols[k].append(np.asarray(ds[k].values).astype(str))
+            for k in cfg["metadata"]:
+                v = np.asarray(ds[k].values, float)
+                if v.shape != (ds.sizes["beat"],):
+                    raise ValueError(f"data.metadata {k!r} is not a per-beat variable in "
+                                     f"{str(p)!r}")
+                cols[k].append(v)
+            cols["file"].append(np.full(ds.sizes["beat"], i))
+    shapes = {a.shape[1] for a in cols["bp"] + cols["resistance"]}
+    if len(shapes) != 1:
+        raise ValueError(f"data files have different numbers of samples per beat {shapes}")
+    out = {k: np.concatenate(v) for k, v in cols.items()}
+    out["bp"] = out["bp"].astype(float)
+    out["resistance"] = out["resistance"].astype(float)
+    out["period"] = out["period"].astype(float)
+    out["beat_index"] = out["beat_index"].astype(np.int64)
+    out["phase"] = phase
+    return out
+
+
+# -- splits ----------------------------------------------------------------------------------
+
+def _pick_exclusive(units: np.ndarray, cfg: dict, rng) -> list[str]:
+    present = sorted(set(units.tolist()))
+    named = cfg["test_subjects"]
+    unknown = [s for s in named if s not in present]
+    if unknown:
+        raise ValueError(f"data.test_subjects {unknown} are not subjects of the data "
+                         f"(subject_key {cfg['subject_key']!r}; e.g. {present[:5]})")
+    pool = [s for s in present if s not in named and s != GENERATOR_SUBJECT]
+    k = cfg["n_test_subjects"]
+    if k > len(pool) or len(named) + k >= len(present):
+        raise _bad("n_test_subjects", k, f"<= {min(len(pool), len(present) - len(named) - 1)}"
+                   " (subjects left to draw, at least one subject kept for training)")
+    drawn = sorted(rng.choice(pool, k, replace=False).tolist()) if k else []
+    return sorted(named) + drawn
+
+
+def _counts(total: int, parts: list[int]) -> list[int]:
+    """Distribute ``total`` over parts proportionally to their sizes (largest remainder)."""
+    q = np.asarray(parts, float)
+    exact = total * q / max(q.sum(), 1)
+    c = np.floor(exact).astype(int)
+    for j in np.argsort(-(exact - c), kind="stable")[: total - c.sum()]:
+        c[j] += 1
+    return c.tolist()
+
+
+def split_labels(units, file, beat_index, cfg: dict, rng) -> np.ndarray:
+    """Split label per row: 0 train, 1 val, 2 test, 3 test-exclusive subject (see module
+    docstring); rows with the same (unit, file, beat_index) share their label."""
+    units = np.asarray(units).astype(str)
+    label = np.zeros(units.size, dtype=np.int8)
+    exclusive = _pick_exclusive(units, cfg, rng)
+    label[np.isin(units, exclusive)] = 3
+    for s in sorted(set(units.tolist()) - set(exclusive)):
+        rows = np.flatnonzero(units == s)
+        keys = np.stack([file[rows], beat_index[rows]], axis=1)
+        uniq, inv = np.unique(keys, axis=0, return_inverse=True)   # source order
+        inv = inv.ravel()
+        n_u = uniq.shape[0]
+        lab_u = np.zeros(n_u, dtype=np.int8)
+        parts = np.array_split(np.arange(n_u), min(cfg["blocks"], n_u))
+        sizes = [p.size for p in parts]
+        n_val = _counts(round(cfg["val_fraction"] * n_u), sizes)
+        n_test = _counts(round(cfg["test_fraction"] * n_u), sizes)
+        for part, nv, nt in zip(parts, n_val, n_test):
+            w = min(nv + nt, part.size)
+            nt = min(nt, w)
+            nv = w - nt
+            start = int(rng.integers(0, part.size - w + 1))
+            window = part[start:start + w]
+            first_val = bool(rng.integers(0, 2))
+            lab_u[window[:nv] if first_val else window[nt:]] = 1
+            lab_u[window[nv:] if first_val else window[:nt]] = 2
+        label[rows] = lab_u[inv]
+    return label
+
+
+# -- the loader ------------------------------------------------------------------------------
+
+def _std(x: np.ndarray) -> np.ndarray:
+    sd = np.asarray(x.std(axis=0), float)
+    return np.where(sd > 1e-12 * np.maximum(np.abs(x.mean(axis=0)), 1.0), sd, 1.0)
+
+
+def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
+    """Load dataset file(s) (``path``: one NetCDF written by `studies.dataset` or a list of
+    them, concatenated, e.g. real-ABP beats plus generator beats), split, filter and
+    normalise them per ``config["data"]`` (`DATA_DEFAULTS`); ``seed`` fixes the splits."""
+    cfg = check_data_config(config)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is outside the allowed range: integer >= 0")
+    paths = _paths(path)
+    d = _read(paths, cfg)
+    n_all = d["bp"].shape[0]
+    rng = np.random.default_rng([int(seed), 8])
+    rows = np.arange(n_all)
+    if cfg["max_beats"] and cfg["max_beats"] < n_all:
+        rows = np.sort(rng.choice(n_all, cfg["max_beats"], replace=False))
+    units = d[cfg["subject_key"]][rows]
+    label = split_labels(units, d["file"][rows], d["beat_index"][rows], cfg, rng)
+    counts = {"beats_in_files": int(n_all), "beats_used": int(rows.size),
+              "split": {n: int((label == i).sum()) for i, n in
+                        enumerate(("train", "val", "test", "test_subjects"))}}
+    keep = np.ones(rows.size, bool)
+    filters = {}
+    res = d["resistance"][rows].copy()
+    bp = d["bp"][rows].copy()
+    for name, x, k in (("resistance", res, cfg["pca_resistance"]), ("bp", bp, cfg["pca_bp"])):
+        if k == 0:
+            continue
+        train = keep & (label == 0)
+        if train.sum() <= k:
+            raise ValueError(f"data.pca_{name} = {k} needs more than {k} training beats; "
+                             f"the training split has {int(train.sum())}")
+        filt = PCAFilter.fit(x[train], k)
+        err = filt.error(x)
+        thr = float(np.percentile(err[train], cfg["filter_percentile"]))
+        dropped = keep & (err > thr)
+        keep &= ~dropped
+        if cfg["project"]:
+            x[:] = filt.reconstruct(x)
+        filters[name] = {**filt.to_json(), "threshold": thr,
+                         "dropped": {n: int((dropped & (label == i)).sum()) for i, n in
+                                     enumerate(("train", "val", "test", "test_subjects"))}}
+    counts["kept"] = {n: int((keep & (label == i)).sum()) for i, n in
+                      enumerate(("train", "val", "test", "test_subjects"))}
+    if counts["kept"]["train"] < 2:
+        raise ValueError(f"the training split has {counts['kept']['train']} beats after "
+                         "filtering; allowed: >= 2 (more data or smaller val/test fractions)")
+    mean_r = res.mean(axis=1)
+    aug_raw = np.column_stack([d["period"][rows], mean_r,
+                               *[d[m][rows] for m in cfg["metadata"]]])
+    train = keep & (label == 0)
+    aug_mean, aug_sd = aug_raw[train].mean(axis=0), _std(aug_raw[train])
+    aug = (aug_raw - aug_mean) / aug_sd
+    r0 = res[train] - mean_r[train, None]
+    scales = {
+        "resistance_scale": float(r0.std()) if r0.std() > 0 else 1.0,
+        "bp_mean": float(bp[train].mean()), "bp_scale": float(bp[train].std() or 1.0),
+        "aug_names": ["period", "mean_resistance", *cfg["metadata"]],
+        "aug_mean": aug_mean.tolist(), "aug_sd": aug_sd.tolist(),
+        "n_samples": int(bp.shape[1]), "n_aug": int(aug.shape[1]),
+        "period_mean": float(d["period"][rows][train].mean()),
+        "pca": filters, "counts": counts, "data_config": cfg, "seed": int(seed),
+        "sources": [str(p) for p in paths],
+    }
+    if not all(math.isfinite(v) for v in (scales["resistance_scale"], scales["bp_mean"],
+                                           scales["bp_scale"])):
+        raise ValueError("non-finite resistance or BP in the training split")
+    whole = BeatSplit(res, bp, d["period"][rows], mean_r, aug, units.astype(str),
+                      d["beat_index"][rows], d["record"][rows], rows)
+    split = {n: whole.take(keep & (label == i)) for i, n in
+             enumerate(("train", "val", "test", "test_subjects"))}
+    return SpinnData(**split, scales=scales, source=";".join(str(p) for p in paths),
+                     phase=d["phase"])
+
+
+# -- tiny synthetic dataset for tests and the quick configuration ----------------------------
+
+def tiny_dataset(path, n_beats: int = 120, seed: int = 0, n_subjects: int = 6,
+                 variability: str = "none") -> Path:
+    """Write a small synthetic dataset (generator beats through `studies.dataset`, labelled
+    as ``n_subjects`` subjects ``tiny-00``, ... in contiguous runs of beats) to ``path``
+    (NetCDF, atomically) in about a second; returns the path."""
+    from studies.beat_generator import generate_beats
+    from studies.dataset import make_dataset
+    from studies.outputs import write_atomically
+
+    path = Path(path)
+    if isinstance(n_beats, bool) or not isinstance(n_beats, (int, np.integer)) or n_beats < 2:
+        raise ValueError(f"n_beats = {n_beats!r} is outside the allowed range: integer >= 2")
+    if (isinstance(n_subjects, bool) or not isinstance(n_subjects, (int, np.integer))
+            or not 1 <= n_subjects <= n_beats):
+        raise ValueError(f"n_subjects = {n_subjects!r} is outside the allowed range: integer "
+                         f"in [1, n_beats = {n_beats}]")
+    if path.suffix != ".nc" or not path.parent.is_dir():
+        raise ValueError(f"path = {str(path)!r} must end in .nc in an existing folder")
+    beats = generate_beats(int(n_beats), seed=seed)
+    who = np.repeat(np.arange(n_subjects), -(-n_beats // n_subjects))[:n_beats]
+    beats = beats.assign_coords(subject=("beat", np.array([f"tiny-{i:02d}" for i in who])))
+    ds = make_dataset("generator", variability, int(n_beats), beats=beats, seed=seed)
+    ds.attrs["title"] = f"tiny sPINN test dataset ({n_beats} generator beats, " \
+                        f"{n_subjects} labelled subjects)"
+    write_atomically(path, lambda tmp: ds.to_netcdf(tmp))
+    return path
