@@ -132,6 +132,8 @@ class BeatSplit:
     beat_index: np.ndarray       # (n,) int, index of the beat in its source dataset
     record: np.ndarray = None    # (n,) str
     row: np.ndarray = None       # (n,) int, row in the concatenated input file(s)
+    hemodynamics: dict = None    # field -> (n,) per-beat `HemodynamicParameters` values of
+    #                              the dataset (for `spinn.fields.reference_fields`)
 
     @property
     def n(self) -> int:
@@ -150,7 +152,9 @@ class BeatSplit:
 
     def take(self, idx) -> "BeatSplit":
         """The beats ``idx`` (indices or boolean mask) as a new split."""
-        return replace(self, **{f.name: getattr(self, f.name)[idx] for f in fields(self)
+        def sub(v):
+            return {k: a[idx] for k, a in v.items()} if isinstance(v, dict) else v[idx]
+        return replace(self, **{f.name: sub(getattr(self, f.name)) for f in fields(self)
                                 if getattr(self, f.name) is not None})
 
 
@@ -252,7 +256,10 @@ def _read(paths: list[Path], cfg: dict) -> dict:
 
     cols: dict[str, list] = {k: [] for k in (*_REQUIRED, "subject", "record", "file",
                                              *cfg["metadata"])}
+    from analytic.batch_forward import HEMO_FIELDS
+
     phase = None
+    hemo: dict[str, list] = {}
     for i, p in enumerate(paths):
         try:
             ds = xr.open_dataset(p)
@@ -278,6 +285,9 @@ def _read(paths: list[Path], cfg: dict) -> dict:
                                      f"{str(p)!r}")
                 cols[k].append(v)
             cols["file"].append(np.full(ds.sizes["beat"], i))
+            for k in HEMO_FIELDS:
+                if k in ds.variables and ds[k].dims == ("beat",):
+                    hemo.setdefault(k, []).append(np.asarray(ds[k].values, float))
     shapes = {a.shape[1] for a in cols["bp"] + cols["resistance"]}
     if len(shapes) != 1:
         raise ValueError(f"data files have different numbers of samples per beat {shapes}")
@@ -287,6 +297,8 @@ def _read(paths: list[Path], cfg: dict) -> dict:
     out["period"] = out["period"].astype(float)
     out["beat_index"] = out["beat_index"].astype(np.int64)
     out["phase"] = phase
+    out["hemodynamics"] = {k: np.concatenate(v) for k, v in hemo.items()
+                           if len(v) == len(paths)}      # in every file, else nominal
     return out
 
 
@@ -422,7 +434,8 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
                                            scales["bp_scale"])):
         raise ValueError("non-finite resistance or BP in the training split")
     whole = BeatSplit(res, bp, d["period"][rows], mean_r, aug, units.astype(str),
-                      d["beat_index"][rows], d["record"][rows], rows)
+                      d["beat_index"][rows], d["record"][rows], rows,
+                      {k: v[rows] for k, v in d["hemodynamics"].items()})
     split = {n: whole.take(keep & (label == i)) for i, n in
              enumerate(("train", "val", "test", "test_subjects"))}
     return SpinnData(**split, scales=scales, source=";".join(str(p) for p in paths),

@@ -121,6 +121,9 @@ def test_normalise_round_trip_and_scales(tiny):
     np.testing.assert_allclose(d.train.aug[:, 0] * d.scales["aug_sd"][0]
                                + d.scales["aug_mean"][0], d.train.period)
     np.testing.assert_array_equal(d.train.sbp, d.train.bp.max(axis=1))
+    ds = xr.load_dataset(tiny)
+    for k in ("young_modulus", "radial_radius_base"):         # per-beat forward parameters
+        np.testing.assert_array_equal(d.test.hemodynamics[k], ds[k].values[d.test.row])
     import json
     json.dumps(d.scales)
 
