@@ -1,0 +1,269 @@
+"""Study reports read from the point store: xarray Dataset, NetCDF, tidy CSV, regression, figure.
+
+``collect`` gathers a study's points (dims phantom x value) with R, X, |Z|, phase and the
+percent change of R and X from each phantom's nominal point (``100 (R - R_nom) / R_nom``, the
+same for X: for a capacitive X < 0 a positive change means a larger |X|).  ``write_report``
+writes ``results.nc``, ``results.csv``, ``regression.csv`` and ``results.png`` (Fig. 3i-l /
+Extended Data Fig. 1a-d style), each atomically.
+"""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .outputs import write_atomically
+from .runner import PointStore, package_version, point_key
+
+#: sweep -> (axis label, display factor from SI, log axis, regressor)
+AXES = {
+    "frequency": ("frequency (kHz)", 1e-3, True),
+    "electrode-shift": ("electrode shift (mm)", 1e3, False),
+    "artery-depth": ("artery depth change (mm)", 1e3, False),
+    "artery-radius": ("artery radius (mm)", 1e3, False),
+    "blood-conductivity": ("blood conductivity (S/m)", 1.0, False),
+}
+UNITS = {"frequency": "Hz", "electrode-shift": "m", "artery-depth": "m", "artery-radius": "m",
+         "blood-conductivity": "S/m"}
+CSV_COLUMNS = ["phantom", "sweep", "value", "R_ohm", "X_ohm", "abs_Z_ohm", "phase_deg",
+               "dR_percent", "dX_percent", "nominal"]
+REGRESSION_COLUMNS = ["sweep", "quantity", "phantom", "regressor", "n", "slope", "intercept",
+                      "r", "r2", "F", "p"]
+_MAIN = ("R_ohm", "X_ohm")
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def collect_points(points, store, sweep: str, name: str = "", attrs: dict | None = None
+                   ) -> xr.Dataset:
+    """Dataset of the given point dicts as found in ``store`` (missing points are NaN and
+    counted in ``attrs["missing_points"]``)."""
+    store = store if isinstance(store, PointStore) else PointStore(store)
+    phantoms, values = [], set()
+    for p in points:
+        if p["phantom"] not in phantoms:
+            phantoms.append(p["phantom"])
+        if not p.get("nominal"):
+            values.add(float(p["value"]))
+    values = sorted(values)
+    iv = {v: j for j, v in enumerate(values)}
+    ip = {ph: i for i, ph in enumerate(phantoms)}
+    grid: dict[str, np.ndarray] = {}
+    nominal: dict[str, np.ndarray] = {}
+    value_nominal = np.full(len(phantoms), np.nan)
+    missing = 0
+    for p in points:
+        record = store.get(point_key(p))
+        if record is None:
+            missing += 1
+            continue
+        i = ip[p["phantom"]]
+        numeric = {k: float(v) for k, v in record["result"].items() if _number(v)}
+        if p.get("nominal"):
+            value_nominal[i] = float(p["value"])
+            for k in _MAIN:
+                nominal.setdefault(k, np.full(len(phantoms), np.nan))[i] = numeric[k]
+        else:
+            j = iv[float(p["value"])]
+            for k, v in numeric.items():
+                grid.setdefault(k, np.full((len(phantoms), len(values)), np.nan))[i, j] = v
+    dims = ("phantom", "value")
+    shape = (len(phantoms), len(values))
+    R = grid.pop("R_ohm", np.full(shape, np.nan))
+    X = grid.pop("X_ohm", np.full(shape, np.nan))
+    Rn = nominal.get("R_ohm", np.full(len(phantoms), np.nan))
+    Xn = nominal.get("X_ohm", np.full(len(phantoms), np.nan))
+    Z = R + 1j * X
+    data = {
+        "R_ohm": (dims, R, {"long_name": "resistance", "units": "ohm"}),
+        "X_ohm": (dims, X, {"long_name": "reactance", "units": "ohm"}),
+        "abs_Z_ohm": (dims, np.abs(Z), {"long_name": "|Z|", "units": "ohm"}),
+        "phase_deg": (dims, np.degrees(np.angle(Z)), {"long_name": "phase of Z",
+                                                      "units": "degree"}),
+        "dR_percent": (dims, 100 * (R - Rn[:, None]) / Rn[:, None],
+                       {"long_name": "change of R from the phantom's nominal point",
+                        "units": "percent"}),
+        "dX_percent": (dims, 100 * (X - Xn[:, None]) / Xn[:, None],
+                       {"long_name": "change of X from the phantom's nominal point",
+                        "units": "percent"}),
+        "R_nominal_ohm": (("phantom",), Rn, {"units": "ohm"}),
+        "X_nominal_ohm": (("phantom",), Xn, {"units": "ohm"}),
+        "value_nominal": (("phantom",), value_nominal, {"units": UNITS.get(sweep, "")}),
+    }
+    for k, v in sorted(grid.items()):
+        data[k] = (dims, v)
+    info = {"study": name, "sweep": sweep, "wrist_bioz_version": package_version(),
+            "points": len(points), "missing_points": missing, "store": str(store.root)}
+    info.update(attrs or {})
+    return xr.Dataset(data, coords={"phantom": ("phantom", np.array(phantoms, dtype=str)),
+                                    "value": ("value", np.array(values, dtype=float),
+                                              {"units": UNITS.get(sweep, "")})},
+                      attrs=info)
+
+
+def collect(study, store) -> xr.Dataset:
+    """A study's Dataset (dims phantom x value), read only from the point store."""
+    from .sweeps import plan
+
+    points = [p for task in plan(study) for p in task.points]
+    spec = asdict(study) if is_dataclass(study) else dict(vars(study))
+    attrs = {"study_json": json.dumps(spec, sort_keys=True, default=list)}
+    for k in ("montage", "config", "frequency", "resolution", "order"):
+        if k in spec:
+            attrs[k] = spec[k] if _number(spec[k]) else str(spec[k])
+    return collect_points(points, store, study.sweep, name=study.name, attrs=attrs)
+
+
+def _fit(x: np.ndarray, y: np.ndarray) -> dict:
+    """Least-squares line y = slope x + intercept with r, r^2, F and p.
+
+    For one regressor the F-test of the regression (F = r^2 (n-2) / (1-r^2), 1 and n-2
+    degrees of freedom) has the same p value as the two-sided t-test of the slope that
+    scipy.stats.linregress reports."""
+    from scipy import stats
+
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    n = len(x)
+    out = {"n": n, "slope": np.nan, "intercept": np.nan, "r": np.nan, "r2": np.nan,
+           "F": np.nan, "p": np.nan}
+    if n < 3 or np.ptp(x) == 0:
+        return out
+    fit = stats.linregress(x, y)
+    r2 = fit.rvalue ** 2
+    out.update(slope=fit.slope, intercept=fit.intercept, r=fit.rvalue, r2=r2,
+               F=np.inf if r2 >= 1 else r2 * (n - 2) / (1 - r2), p=fit.pvalue)
+    return out
+
+
+def regression(ds: xr.Dataset) -> list[dict]:
+    """Rows of linear fits of R, X, dR% and dX% against the swept value, per phantom and for
+    the mean across phantoms (the frequency sweep is fitted against log10 of the value)."""
+    sweep = ds.attrs.get("sweep", "")
+    log = AXES.get(sweep, ("", 1.0, False))[2]
+    x = np.log10(ds["value"].values) if log else ds["value"].values
+    regressor = "log10(value)" if log else "value"
+    rows = []
+    for q in ("R_ohm", "X_ohm", "dR_percent", "dX_percent"):
+        da = ds[q]
+        series = [(str(ph), da.sel(phantom=ph).values) for ph in ds["phantom"].values]
+        series.append(("mean", da.mean("phantom", skipna=False).values))
+        for ph, y in series:
+            rows.append({"sweep": sweep, "quantity": q, "phantom": ph, "regressor": regressor,
+                         **_fit(x, y)})
+    return rows
+
+
+def _fmt(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower()
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
+
+
+def _write_csv(path: Path, header: list[str], rows) -> None:
+    def write(tmp):
+        with open(tmp, "w", newline="") as handle:
+            w = csv.writer(handle)
+            w.writerow(header)
+            for row in rows:
+                w.writerow([_fmt(row.get(k, "")) for k in header])
+    write_atomically(path, write)
+
+
+def tidy_rows(ds: xr.Dataset) -> tuple[list[str], list[dict]]:
+    """Header and rows of results.csv: one row per point (sweep points, then nominal)."""
+    extras = [k for k in ds.data_vars if ds[k].dims == ("phantom", "value")
+              and k not in CSV_COLUMNS]
+    rows = []
+    sweep = ds.attrs.get("sweep", "")
+    for i, ph in enumerate(ds["phantom"].values):
+        for j, v in enumerate(ds["value"].values):
+            row = {"phantom": str(ph), "sweep": sweep, "value": float(v), "nominal": False}
+            for k in CSV_COLUMNS[3:-1] + extras:
+                row[k] = float(ds[k].values[i, j])
+            rows.append(row)
+        if np.isfinite(ds["R_nominal_ohm"].values[i]):
+            R, X = float(ds["R_nominal_ohm"].values[i]), float(ds["X_nominal_ohm"].values[i])
+            z = complex(R, X)
+            rows.append({"phantom": str(ph), "sweep": sweep,
+                         "value": float(ds["value_nominal"].values[i]), "R_ohm": R, "X_ohm": X,
+                         "abs_Z_ohm": abs(z), "phase_deg": float(np.degrees(np.angle(z))),
+                         "dR_percent": 0.0, "dX_percent": 0.0, "nominal": True})
+    return CSV_COLUMNS + extras, rows
+
+
+def _figure(ds: xr.Dataset, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sweep = ds.attrs.get("sweep", "")
+    label, factor, log = AXES.get(sweep, ("value (SI)", 1.0, False))
+    x = ds["value"].values * factor
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    for i, ph in enumerate(ds["phantom"].values):
+        color = f"C{i % 10}"
+        name = Path(str(ph)).stem
+        for ax, q, qn in ((axes[0], "R_ohm", "R_nominal_ohm"), (axes[1], "X_ohm",
+                                                                 "X_nominal_ohm")):
+            ax.plot(x, ds[q].values[i], "o-", ms=3, color=color, label=name)
+            xn = ds["value_nominal"].values[i] * factor
+            if np.isfinite(ds[qn].values[i]):
+                ax.plot([xn], [ds[qn].values[i]], "s", mfc="none", color=color, ms=6)
+    axes[0].set(xlabel=label, ylabel="R (ohm)", title="resistance")
+    axes[1].set(xlabel=label, ylabel="X (ohm)", title="reactance")
+    for q, color, text in (("dR_percent", "C3", "R"), ("dX_percent", "C0", "X")):
+        m = ds[q].mean("phantom").values
+        s = ds[q].std("phantom", ddof=1).values if ds.sizes["phantom"] > 1 else 0 * m
+        axes[2].plot(x, m, "o-", ms=3, color=color, label=f"{text}: mean")
+        axes[2].fill_between(x, m - s, m + s, color=color, alpha=0.2,
+                             label=f"{text}: \u00b1 sd ({ds.sizes['phantom']} phantoms)")
+    axes[2].axhline(0, color="0.5", lw=0.8)
+    axes[2].set(xlabel=label, ylabel="change from nominal (%)",
+                title="mean \u00b1 sd across phantoms")
+    for ax in axes:
+        if log:
+            ax.set_xscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[2].legend(fontsize=7)
+    title = f"{ds.attrs.get('study', '')}: {sweep} sweep"
+    extra = [f"{k} {ds.attrs[k]}" for k in ("montage", "config", "resolution", "order")
+             if k in ds.attrs]
+    if "frequency" in ds.attrs and sweep != "frequency":
+        extra.append(f"{float(ds.attrs['frequency']) / 1e3:g} kHz")
+    fig.suptitle(title + (f" ({', '.join(extra)})" if extra else "") +
+                 "; squares: nominal points")
+    try:
+        write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def write_netcdf(ds: xr.Dataset, path: Path) -> None:
+    """NetCDF (netCDF4 when installed, else scipy's NetCDF3), written atomically."""
+    engine = "netcdf4" if importlib.util.find_spec("netCDF4") else "scipy"
+    write_atomically(path, lambda tmp: ds.to_netcdf(tmp, engine=engine))
+
+
+def write_report(study, ds: xr.Dataset, out_dir) -> dict[str, Path]:
+    """Write results.nc, results.csv, regression.csv and results.png in ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"netcdf": out / "results.nc", "table": out / "results.csv",
+             "regression": out / "regression.csv", "figure": out / "results.png"}
+    write_netcdf(ds, paths["netcdf"])
+    header, rows = tidy_rows(ds)
+    _write_csv(paths["table"], header, rows)
+    _write_csv(paths["regression"], REGRESSION_COLUMNS, regression(ds))
+    _figure(ds, paths["figure"])
+    return paths

@@ -1,0 +1,293 @@
+"""Resumable study runner: content-addressed point store, local process pool or dask.distributed.
+
+A study is a list of `Task`s; a task groups the points that share one mesh, so the mesh is
+built once per task.  Each finished point is written to the store on its own, atomically
+(``root/points/<point_key>.json``), as soon as it is done.  A run first drops the points already
+in the store, so a killed or crashed run, rerun, computes only what is missing.  Every task is
+run through `run_stored_task`, which again skips the points already stored: when a dask worker
+dies mid-task, the scheduler reruns the task elsewhere and only the unfinished points run.
+
+The store must be one folder that every worker can write (a shared file system on a cluster).
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import json
+import multiprocessing
+import os
+import re
+import socket
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+#: a temporary point file older than this (seconds) belongs to a killed writer
+STRAY_AGE_S = 60.0
+_POLL_S = 0.25
+
+
+@dataclass(frozen=True)
+class Task:
+    """Points that share one mesh/geometry (``key`` names the group)."""
+    key: str
+    points: tuple[dict, ...]
+
+
+@dataclass
+class RunSummary:
+    """What a run did: points computed now, found in the store, and missing at the end."""
+    computed: int
+    reused: int
+    failed: int
+    failures: list[tuple[str, str]] = field(default_factory=list)   # (task key, message)
+    wall_s: float = 0.0
+
+    def line(self) -> str:
+        """The one-line summary the CLI ends with."""
+        return f"points: {self.computed} computed, {self.reused} reused"
+
+
+def package_version() -> str:
+    """Installed version of wrist-bioz (part of every point key)."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("wrist-bioz")
+    except PackageNotFoundError:                     # running from a source tree
+        return "0+unknown"
+
+
+def point_key(point: dict) -> str:
+    """Content address of a point: sha256 of its canonical JSON plus the package version."""
+    text = json.dumps({"point": point, "version": package_version()}, sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _safe_name(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text)[:150] or "_"
+
+
+class PointStore:
+    """Finished points on disk: ``root/points/<key>.json`` = {"point", "result", ...}."""
+
+    def __init__(self, root: Path | str):
+        self.root = Path(root)
+        self.points_dir = self.root / "points"
+        self.failures_dir = self.root / "failures"
+        self.points_dir.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key: str) -> Path:
+        return self.points_dir / f"{key}.json"
+
+    def has(self, key: str) -> bool:
+        return self.path(key).is_file()
+
+    def get(self, key: str) -> dict | None:
+        """The stored record, or None when the point is not (completely) stored."""
+        try:
+            return json.loads(self.path(key).read_text())
+        except FileNotFoundError:
+            return None
+
+    def keys(self) -> set[str]:
+        """Keys of all stored points (one directory listing)."""
+        return {n[:-5] for n in os.listdir(self.points_dir)
+                if n.endswith(".json") and not n.startswith(".")}
+
+    def put(self, point: dict, result: dict) -> None:
+        """Store a finished point atomically (temp file, fsync, os.replace)."""
+        key = point_key(point)
+        record = {"key": key, "version": package_version(), "point": point, "result": result,
+                  "host": socket.gethostname(), "finished": time.time()}
+        text = json.dumps(record, sort_keys=True, allow_nan=True)
+        tmp = self.points_dir / f".{key}.{socket.gethostname()}.{os.getpid()}.tmp"
+        try:
+            with open(tmp, "w") as handle:
+                handle.write(text)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, self.path(key))
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+
+    def clean_stray(self, max_age_s: float = STRAY_AGE_S) -> int:
+        """Remove temporary files left by killed writers; returns how many."""
+        removed, now = 0, time.time()
+        for p in self.points_dir.glob(".*.tmp"):
+            try:
+                if now - p.stat().st_mtime > max_age_s:
+                    p.unlink()
+                    removed += 1
+            except FileNotFoundError:
+                pass
+        return removed
+
+    def record_failure(self, task_key: str, text: str) -> Path:
+        from .outputs import write_atomically
+        self.failures_dir.mkdir(parents=True, exist_ok=True)
+        path = self.failures_dir / f"{_safe_name(task_key)}.txt"
+        write_atomically(path, lambda tmp: Path(tmp).write_text(text))
+        return path
+
+    def clear_failure(self, task_key: str) -> None:
+        (self.failures_dir / f"{_safe_name(task_key)}.txt").unlink(missing_ok=True)
+
+
+def run_stored_task(compute: Callable, task: Task, store_root: str) -> int:
+    """Run ``compute`` on the task's points not yet in the store (on a worker); returns how
+    many it was given.  A rerun of a task (dask after a worker died) loses nothing finished."""
+    store = PointStore(store_root)
+    missing = tuple(p for p in task.points if not store.has(point_key(p)))
+    if missing:
+        compute(Task(task.key, missing), str(store_root))
+    return len(missing)
+
+
+class _LocalPool:
+    """concurrent.futures process pool (spawned workers: no forked solver state)."""
+
+    def __init__(self, workers: int):
+        self.pool = cf.ProcessPoolExecutor(max_workers=workers,
+                                           mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args)
+
+    @staticmethod
+    def error(future) -> str | None:
+        exc = future.exception()
+        return None if exc is None else "".join(traceback.format_exception(exc))
+
+    def close(self, cancel: bool = False):
+        self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+
+class _DaskPool:
+    """dask.distributed client of a running scheduler (``tcp://host:port``)."""
+
+    def __init__(self, scheduler: str):
+        from distributed import Client
+        self.client = Client(scheduler, set_as_default=False)
+
+    def submit(self, fn, *args):
+        return self.client.submit(fn, *args, pure=False)
+
+    @staticmethod
+    def error(future) -> str | None:
+        if future.status == "finished":
+            return None
+        if future.status != "error":
+            return f"dask task {future.status}\n"
+        exc, tb = future.exception(), future.traceback()
+        return "".join(traceback.format_exception(type(exc), exc, tb))
+
+    def close(self, cancel: bool = False):
+        self.client.close()
+
+
+def _message(text: str) -> str:
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+    return lines[-1].strip() if lines else "failed"
+
+
+def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: str | None = None,
+              workers: int | None = None, progress: bool = True) -> RunSummary:
+    """Compute every point of ``tasks`` not yet in the store at ``store_root``.
+
+    ``compute(Task, store_root)`` must be a picklable top-level function that stores each
+    point with ``PointStore(store_root).put`` as soon as it is done.  Tasks run on a local
+    process pool (``workers``, default all cores) or on the dask.distributed scheduler at
+    ``scheduler``.  A task that raises is recorded (traceback in ``root/failures/``) and the
+    others go on; at the end every point is checked in the store (missing = failed).
+    """
+    start = time.time()
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers = {workers}: at least 1 needed")
+    store = PointStore(store_root)
+    store.clean_stray()
+    stored = store.keys()
+    seen: set[str] = set()
+    todo: list[Task] = []
+    wanted: dict[str, str] = {}                   # missing point key -> task key
+    reused = 0
+    for task in tasks:
+        missing = []
+        for p in task.points:
+            k = point_key(p)
+            if k in seen:                         # the same point twice: compute it once
+                continue
+            seen.add(k)
+            if k in stored:
+                reused += 1
+            else:
+                missing.append(p)
+                wanted[k] = task.key
+        if missing:
+            todo.append(Task(task.key, tuple(missing)))
+    total = len(seen)
+    failures: list[tuple[str, str]] = []
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=total, initial=reused, desc="points", unit="pt", file=sys.stderr,
+                   dynamic_ncols=True, postfix={"failed": 0})
+    done_keys: set[str] = set()
+
+    def poll():
+        now = store.keys() & wanted.keys()
+        if bar is not None and len(now) != len(done_keys):
+            bar.update(len(now) - len(done_keys))
+        done_keys.clear()
+        done_keys.update(now)
+
+    if todo:
+        n = workers or os.cpu_count() or 1
+        pool = _DaskPool(scheduler) if scheduler else _LocalPool(min(n, len(todo)))
+        cancel = True
+        try:
+            pending = {pool.submit(run_stored_task, compute, t, str(store.root)): t
+                       for t in todo}
+            while pending:
+                finished = [f for f in pending if f.done()]
+                if not finished:
+                    time.sleep(_POLL_S)
+                    poll()
+                    continue
+                for f in finished:
+                    task = pending.pop(f)
+                    error = pool.error(f)
+                    if error is None:
+                        store.clear_failure(task.key)
+                    else:
+                        store.record_failure(task.key, error)
+                        failures.append((task.key, _message(error)))
+                        if bar is not None:
+                            bar.set_postfix(failed=len(failures))
+                poll()
+            cancel = False
+        finally:
+            pool.close(cancel=cancel)
+    poll()
+    if bar is not None:
+        bar.close()
+
+    # every point must now be in the store
+    missing_by_task: dict[str, int] = {}
+    for k, tkey in wanted.items():
+        if k not in done_keys:
+            missing_by_task[tkey] = missing_by_task.get(tkey, 0) + 1
+    failed_keys = {t for t, _ in failures}
+    for tkey, count in missing_by_task.items():
+        if tkey not in failed_keys:
+            text = f"task {tkey!r} returned but {count} of its points are not in the store\n"
+            store.record_failure(tkey, text)
+            failures.append((tkey, text.strip()))
+    failed = sum(missing_by_task.values())
+    return RunSummary(computed=len(wanted) - failed, reused=reused, failed=failed,
+                      failures=failures, wall_s=time.time() - start)
