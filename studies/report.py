@@ -20,7 +20,7 @@ import xarray as xr
 from .outputs import write_atomically
 from .runner import PointStore, package_version, point_key
 
-#: sweep -> (axis label, display factor from SI, log axis, regressor)
+#: sweep -> (axis label, display factor from SI, log axis)
 AXES = {
     "frequency": ("frequency (kHz)", 1e-3, True),
     "electrode-shift": ("electrode shift (mm)", 1e3, False),

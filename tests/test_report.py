@@ -1,0 +1,106 @@
+"""studies.report on synthetic stores: regression against numpy and the F distribution,
+percent change from nominal, CSV columns, NetCDF round trip, the figure file."""
+import csv
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy import stats
+
+from studies.report import CSV_COLUMNS, collect_points, regression, write_report
+from studies.runner import PointStore
+
+VALUES = np.linspace(1.5e-3, 3e-3, 7)
+NOISE = np.array([0.3, -0.2, 0.5, -0.4, 0.1, 0.25, -0.35])
+
+
+def synthetic_store(root):
+    """Two phantoms: 'exact' lies on R = 120 - 8000 a, X = -40 - 1000 a; 'noisy' adds noise."""
+    store = PointStore(root)
+    points = []
+    for ph, noise in (("exact", 0 * NOISE), ("noisy", NOISE)):
+        nominal = {"phantom": ph, "sweep": "artery-radius", "value": 2.0e-3, "nominal": True}
+        store.put(nominal, {"R_ohm": 100.0, "X_ohm": -42.0, "tets": 5})
+        points.append(nominal)
+        for a, e in zip(VALUES, noise):
+            p = {"phantom": ph, "sweep": "artery-radius", "value": float(a), "nominal": False}
+            store.put(p, {"R_ohm": 120 - 8000 * a + e, "X_ohm": -40 - 1000 * a - e, "tets": 5,
+                          "note": "text results are kept out of the dataset"})
+            points.append(p)
+    return store, points
+
+
+def test_collect_percent_change_and_derived(tmp_path):
+    store, points = synthetic_store(tmp_path)
+    ds = collect_points(points, store, "artery-radius", name="t")
+    assert ds["R_ohm"].dims == ("phantom", "value") and list(ds["phantom"].values) == [
+        "exact", "noisy"]
+    np.testing.assert_array_equal(ds["value"].values, VALUES)
+    R = 120 - 8000 * VALUES + NOISE
+    np.testing.assert_allclose(ds["dR_percent"].sel(phantom="noisy"), (R - 100) / 100 * 100,
+                               rtol=1e-12)
+    X = -40 - 1000 * VALUES - NOISE
+    np.testing.assert_allclose(ds["dX_percent"].sel(phantom="noisy"), (X + 42) / -42 * 100,
+                               rtol=1e-12)
+    np.testing.assert_allclose(ds["abs_Z_ohm"].sel(phantom="noisy"), np.hypot(R, X))
+    np.testing.assert_allclose(ds["phase_deg"].sel(phantom="noisy"),
+                               np.degrees(np.arctan2(X, R)))
+    assert "tets" in ds and "note" not in ds and ds.attrs["missing_points"] == 0
+    # a missing point is NaN and counted, not an error
+    missing = points + [{"phantom": "exact", "sweep": "artery-radius", "value": 9e-3,
+                         "nominal": False}]
+    ds2 = collect_points(missing, store, "artery-radius")
+    assert ds2.attrs["missing_points"] == 1
+    assert np.isnan(ds2["R_ohm"].sel(phantom="exact", value=9e-3))
+
+
+def test_regression_against_numpy_and_f_distribution(tmp_path):
+    store, points = synthetic_store(tmp_path)
+    rows = {(r["quantity"], r["phantom"]): r
+            for r in regression(collect_points(points, store, "artery-radius"))}
+    exact = rows[("R_ohm", "exact")]
+    assert exact["slope"] == pytest.approx(-8000, rel=1e-9)
+    assert exact["intercept"] == pytest.approx(120, rel=1e-12)
+    assert exact["r"] == pytest.approx(-1, abs=1e-12) and exact["r2"] == pytest.approx(1)
+    assert exact["p"] < 1e-12
+    noisy = rows[("R_ohm", "noisy")]
+    y = 120 - 8000 * VALUES + NOISE
+    slope, intercept = np.polyfit(VALUES, y, 1)
+    r = np.corrcoef(VALUES, y)[0, 1]
+    assert noisy["slope"] == pytest.approx(slope, rel=1e-9)
+    assert noisy["intercept"] == pytest.approx(intercept, rel=1e-9)
+    assert noisy["r"] == pytest.approx(r, rel=1e-12) and noisy["r2"] == pytest.approx(r * r)
+    n = len(VALUES)
+    resid = y - (slope * VALUES + intercept)
+    F = (np.sum((slope * VALUES + intercept - y.mean()) ** 2)) / (np.sum(resid ** 2) / (n - 2))
+    assert noisy["F"] == pytest.approx(F, rel=1e-9)
+    assert noisy["p"] == pytest.approx(stats.f.sf(F, 1, n - 2), rel=1e-9)
+    assert 1e-10 < noisy["p"] < 1e-3                 # a genuine, non-trivial p value
+    mean = rows[("R_ohm", "mean")]
+    assert mean["slope"] == pytest.approx(np.polyfit(VALUES, y - NOISE / 2, 1)[0], rel=1e-9)
+    assert rows[("X_ohm", "exact")]["slope"] == pytest.approx(-1000, rel=1e-9)
+
+
+def test_write_report_files(tmp_path):
+    store, points = synthetic_store(tmp_path / "store")
+    ds = collect_points(points, store, "artery-radius", name="radius-test")
+    paths = write_report(None, ds, tmp_path / "out")
+    rows = list(csv.DictReader(paths["table"].open()))
+    header = next(csv.reader(paths["table"].open()))
+    assert header[:len(CSV_COLUMNS)] == CSV_COLUMNS and header[:5] == [
+        "phantom", "sweep", "value", "R_ohm", "X_ohm"]
+    assert len(rows) == len(points)
+    nominal = [r for r in rows if r["nominal"] == "true"]
+    assert len(nominal) == 2 and float(nominal[0]["R_ohm"]) == 100.0
+    sweep_row = [r for r in rows if r["phantom"] == "noisy" and r["nominal"] == "false"][2]
+    assert float(sweep_row["value"]) == VALUES[2]
+    assert float(sweep_row["R_ohm"]) == 120 - 8000 * VALUES[2] + NOISE[2]     # full precision
+    back = xr.open_dataset(paths["netcdf"])
+    xr.testing.assert_allclose(back.load(), ds, rtol=0, atol=0)
+    assert back.attrs["study"] == "radius-test" and list(back["phantom"].values) == [
+        "exact", "noisy"]
+    reg = list(csv.DictReader(paths["regression"].open()))
+    assert {r["phantom"] for r in reg} == {"exact", "noisy", "mean"}
+    assert {"slope", "intercept", "r", "r2", "p"} <= set(reg[0])
+    assert paths["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list((tmp_path / "out").glob("*.part"))
