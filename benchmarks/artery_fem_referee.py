@@ -24,25 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
-SIGMAS = [0.3, 0.5, 0.7, 0.9, 1.1]
+from studies.validate import ARTERY_SIGMAS
 
-
-def cases(nominal) -> list[tuple]:
-    a0 = float(np.ravel(nominal.artery_radius)[0])
-    top0 = float(np.ravel(nominal.artery_depth)[0]) - a0
-    rows = [("sigma_blood", None, {})]
-    rows += [("artery_radius", a, {"artery_radius": a, "artery_depth": top0 + a})
-             for a in (0.6e-3, 1.2e-3, 1.8e-3, 2.4e-3, 3.0e-3)]
-    rows += [("artery_top_depth", top, {"artery_depth": top + a0})
-             for top in (3.0e-3, 4.5e-3, 6.0e-3, 7.5e-3)]
-    rows += [("artery_offset", d, {"artery_offset": d}) for d in (2.5e-3, 5e-3, 10e-3)]
-    rows.append(("large_shallow", 3.0e-3, {"artery_radius": 3e-3, "artery_depth": 6e-3}))
-    return rows
+SIGMAS = list(ARTERY_SIGMAS)
 
 
 def main(argv=None) -> None:
     from analytic import LayeredWrist
     from studies.slab_fem import SlabArteryFEM
+    from studies.validate import artery_cases
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resolution", default="quick")
@@ -56,7 +46,7 @@ def main(argv=None) -> None:
     base = {k: float(np.ravel(v)[0]) for k, v in nominal.flat().items()}
     rows = json.loads(args.out.read_text()) if args.out.exists() else []
     done = {(r["parameter"], r["value"]) for r in rows}
-    for name, value, change in cases(nominal):
+    for name, value, change in artery_cases(nominal):
         if (name, value) in done:
             continue
         p = LayeredWrist(**{**base, **change})

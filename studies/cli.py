@@ -61,7 +61,7 @@ def _cmd_validate(args) -> int:
 
     paths = run_validation(Path(args.out), quick=args.quick,
                            log=(lambda *_: None) if args.quiet else print,
-                           resolution=args.resolution)
+                           resolution=args.resolution, cases=args.case)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--quiet", action="store_true", help="no progress lines")
     validate.add_argument("--resolution", type=float, default=1.0,
                           help="mesh size factor of the full run (default 1; 2 = coarser)")
+    validate.add_argument("--case", action="append", default=None,
+                          help="run only this case (repeatable; default all): potential, "
+                               "sigma_blood, gap, nominal, convergence, truncation, artery")
     validate.set_defaults(run=_cmd_validate)
 
     from studies import cli_hemodynamics, cli_phantoms, cli_sensitivity

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from analytic import LayeredWrist, tetrapolar_impedance
+from analytic.artery import artery_effect
 
 
 def run(*args):
@@ -64,10 +65,29 @@ def test_validate_quick_writes_all_outputs(tmp_path):
     res = run("validate", "--quick", "--quiet", "--out", str(out))
     assert res.returncode == 0, res.stderr
     rows = list(csv.DictReader((out / "validation.csv").open()))
-    assert list(rows[0]) == ["case", "parameter", "value", "z_analytic", "z_fem", "rel_diff",
-                             "dz_analytic", "dz_fem", "dz_rel_diff"]
+    assert list(rows[0]) == ["case", "model", "parameter", "value", "z_analytic", "z_fem",
+                             "rel_diff", "dz_analytic", "dz_fem", "dz_rel_diff"]
     cases = {r["case"] for r in rows}
-    assert {"potential", "sigma_blood", "gap", "nominal", "convergence"} <= cases
+    assert {"potential", "sigma_blood", "gap", "nominal", "convergence", "artery"} <= cases
+    # the artery case (issue 9): both analytical models against the FEM, row by row
+    artery = [r for r in rows if r["case"] == "artery"]
+    assert {(r["model"], r["parameter"], float(r["value"])) for r in artery} == {
+        (m, p, v) for m in ("paper", "corrected")
+        for p, v in (("sigma_blood_S_per_m", 0.3), ("sigma_blood_S_per_m", 1.1),
+                     ("artery_radius_mm", 1.8))}
+    nominal_wrist = LayeredWrist.nominal()
+    for r in artery:
+        changes = ({"sigma_blood": float(r["value"])} if r["parameter"].startswith("sigma")
+                   else {"artery_radius": 1.8e-3, "artery_depth": 4.5e-3 + 1.8e-3})
+        # the corrected column is analytic.artery's dZ, recomputed here from the module
+        if r["model"] == "corrected":
+            assert float(r["dz_analytic"]) == pytest.approx(
+                float(artery_effect(nominal_wrist, **changes)), rel=1e-9)
+            # within 3 % of this coarse FEM (the converged FEM: 0.32 %, docs/artery.md)
+            assert float(r["dz_rel_diff"]) < 0.03
+        else:
+            # the paper's term: 14 % to 27x off (zero contrast is not zero in it)
+            assert float(r["dz_rel_diff"]) > 0.1
     nominal = [r for r in rows if r["case"] == "nominal"][0]
     # the analytical column is the paper's model, recomputed here independently of the run
     assert float(nominal["z_analytic"]) == pytest.approx(tetrapolar_impedance(), rel=1e-9)
