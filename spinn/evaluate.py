@@ -1,0 +1,348 @@
+"""Evaluation of a trained sPINN and its baselines (Supp. Disc. 8.3, Supp. Table 11).
+
+Metrics on whole predicted BP beats (``bp_metrics``), in mmHg: SBP = maximum and DBP =
+minimum of each beat; ``*_r2`` the coefficient of determination 1 - SS_res / SS_tot of the
+SBP (DBP) values (as ``sklearn.metrics.r2_score``); ``*_mae`` the mean absolute error and
+``*_sd`` the sd of the absolute errors (the paper's "MAE +- SD": its Group 1 numbers, MAE
+7.24 +- 6.98 with limits of agreement +-16.6, fit the sd of |e|, not of e); ``*_rmse``;
+Bland-Altman ``*_me`` (mean error, predicted - reference) and ``*_loa`` (me +- 1.96 sd of the
+signed errors); waveform ``armse`` / ``amae`` (RMS / mean absolute error over all samples of
+all beats).  ``velocity_rmse_cm_s``: RMS difference of the sPINN's axial velocity and the
+forward model's (`spinn.fields.reference_fields`) on a fixed (r, z, t) grid per test beat.
+
+`evaluate` rebuilds the model's splits from the dataset file (same data options and seed,
+from ``model.json``), predicts the test split and the test-exclusive subjects with the sPINN
+(`spinn.train.predict`), the encoder + AF network of phase 1 and the scikit-learn baselines
+(`spinn.baselines`, fitted here on the training split), writes ``metrics.json`` and the
+Bland-Altman and error-histogram figures.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from analytic.hemodynamics.parameters import MMHG
+
+from .data import BeatSplit, SpinnData, load_spinn_data
+
+#: the keys every model's block of metrics.json has (issue 8)
+METRIC_KEYS = ("sbp_r2", "dbp_r2", "sbp_mae", "sbp_sd", "dbp_mae", "dbp_sd",
+               "velocity_rmse_cm_s")
+#: the fixed velocity grid: radii as fractions of the mean radius, times per period
+VELOCITY_R_OVER_A = tuple(np.linspace(0.0, 0.9, 7).round(6).tolist())
+VELOCITY_N_T = 16
+
+
+def _finite(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def r2_score(ref, pred) -> float:
+    """Coefficient of determination 1 - sum (ref - pred)^2 / sum (ref - mean ref)^2."""
+    ref, pred = np.asarray(ref, float), np.asarray(pred, float)
+    ss_tot = np.sum((ref - ref.mean()) ** 2)
+    if ref.size < 2 or ss_tot == 0:
+        return float("nan")
+    return float(1.0 - np.sum((ref - pred) ** 2) / ss_tot)
+
+
+def value_metrics(ref, pred, prefix: str) -> dict:
+    """r2, MAE, sd of |e|, RMSE, mean error and limits of agreement of values in mmHg."""
+    ref, pred = np.asarray(ref, float), np.asarray(pred, float)
+    if ref.shape != pred.shape:
+        raise ValueError(f"pred has shape {pred.shape}, ref {ref.shape}; they must match")
+    if ref.size == 0:
+        nan = float("nan")
+        return {f"{prefix}_{k}": nan for k in ("r2", "mae", "sd", "rmse", "me")} | {
+            f"{prefix}_loa": [nan, nan]}
+    e = pred - ref
+    sd_e = e.std(ddof=1) if e.size > 1 else 0.0
+    return {f"{prefix}_r2": r2_score(ref, pred), f"{prefix}_mae": float(np.abs(e).mean()),
+            f"{prefix}_sd": float(np.abs(e).std(ddof=1)) if e.size > 1 else 0.0,
+            f"{prefix}_rmse": float(np.sqrt(np.mean(e ** 2))), f"{prefix}_me": float(e.mean()),
+            f"{prefix}_loa": [float(e.mean() - 1.96 * sd_e), float(e.mean() + 1.96 * sd_e)]}
+
+
+def bp_metrics(pred_bp, ref_bp) -> dict:
+    """Metrics (mmHg) of predicted vs reference BP beats (n, L) given in Pa (see module)."""
+    pred, ref = np.asarray(pred_bp, float) / MMHG, np.asarray(ref_bp, float) / MMHG
+    if pred.shape != ref.shape or pred.ndim != 2:
+        raise ValueError(f"pred_bp has shape {pred.shape}, ref_bp {ref.shape}; allowed: the "
+                         "same (n_beats, n_samples)")
+    out = {"n": int(ref.shape[0])}
+    out |= value_metrics(ref.max(axis=1), pred.max(axis=1), "sbp")
+    out |= value_metrics(ref.min(axis=1), pred.min(axis=1), "dbp")
+    e = pred - ref
+    out["armse"] = float(np.sqrt(np.mean(e ** 2))) if e.size else float("nan")
+    out["amae"] = float(np.abs(e).mean()) if e.size else float("nan")
+    return out
+
+
+def velocity_rmse_cm_s(pred_uz, ref_uz) -> float:
+    """RMS of predicted - reference axial velocity (m/s arrays of equal size), in cm/s."""
+    pred, ref = np.asarray(pred_uz, float), np.asarray(ref_uz, float)
+    if pred.size != ref.size or pred.size == 0:
+        raise ValueError(f"pred_uz has {pred.size} values, ref_uz {ref.size}; they must match")
+    return float(100.0 * np.sqrt(np.mean((pred.reshape(ref.shape) - ref) ** 2)))
+
+
+def clean(d):
+    """JSON-safe copy: NaN / inf -> None, numpy scalars -> Python."""
+    if isinstance(d, dict):
+        return {str(k): clean(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [clean(v) for v in d]
+    if isinstance(d, (float, np.floating)):
+        return _finite(d)
+    if isinstance(d, np.integer):
+        return int(d)
+    return d
+
+
+# -- figures ---------------------------------------------------------------------------------
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    from studies.outputs import write_atomically
+    write_atomically(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+    _plt().close(fig)
+    return path
+
+
+def bland_altman_figure(preds: dict[str, np.ndarray], ref_bp, path, title: str = "") -> Path:
+    """Bland-Altman plots (rows: models, columns: SBP, DBP) of predicted vs reference beats
+    (Pa): difference against mean, with mean error and 95 % limits of agreement."""
+    plt = _plt()
+    ref = np.asarray(ref_bp, float) / MMHG
+    fig, axes = plt.subplots(len(preds), 2, figsize=(9, 2.6 * len(preds)), squeeze=False)
+    for i, (name, pred) in enumerate(preds.items()):
+        pred = np.asarray(pred, float) / MMHG
+        for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
+            ax = axes[i, j]
+            a, b = f(pred, axis=1), f(ref, axis=1)
+            diff, mean = a - b, 0.5 * (a + b)
+            ax.scatter(mean, diff, s=4, alpha=0.5, color="tab:blue", lw=0)
+            if diff.size > 1:
+                me, sd = diff.mean(), diff.std(ddof=1)
+                for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
+                    ax.axhline(y, color="k", ls=ls, lw=0.8)
+                ax.set_title(f"{name} {label}: ME {me:.2f}, LOA [{me - 1.96 * sd:.2f}, "
+                             f"{me + 1.96 * sd:.2f}] mmHg", fontsize=8)
+            ax.set_xlabel(f"mean of predicted and reference {label} (mmHg)", fontsize=8)
+            ax.set_ylabel("predicted - reference (mmHg)", fontsize=8)
+            ax.tick_params(labelsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def error_histogram_figure(preds: dict[str, np.ndarray], ref_bp, path, title: str = ""
+                           ) -> Path:
+    """Histograms of SBP and DBP errors (predicted - reference, mmHg), one outline per model."""
+    plt = _plt()
+    ref = np.asarray(ref_bp, float) / MMHG
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    errs = {n: (np.asarray(p, float) / MMHG) for n, p in preds.items()}
+    for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
+        ax = axes[j]
+        e = {n: f(p, axis=1) - f(ref, axis=1) for n, p in errs.items()}
+        allv = np.concatenate([v for v in e.values()]) if e else np.zeros(1)
+        lim = max(float(np.percentile(np.abs(allv), 99)) if allv.size else 1.0, 0.1)
+        bins = np.linspace(-lim, lim, 41)
+        for n, v in e.items():
+            ax.hist(np.clip(v, -lim, lim), bins=bins, histtype="step", lw=1.4,
+                    label=f"{n} (MAE {np.abs(v).mean():.2f})" if v.size else n)
+        ax.axvline(0, color="k", lw=0.6)
+        ax.set_xlabel(f"{label} error, predicted - reference (mmHg)", fontsize=8)
+        ax.set_ylabel("beats", fontsize=8)
+        ax.legend(fontsize=7)
+        ax.tick_params(labelsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+# -- evaluation of a trained model -----------------------------------------------------------
+
+def use_scales(data: SpinnData, scales: dict) -> SpinnData:
+    """``data`` with the normalisation constants of a saved model (``scales``): the augmented
+    inputs of every split are re-standardised with the saved means and sds."""
+    old_m, old_s = np.asarray(data.scales["aug_mean"]), np.asarray(data.scales["aug_sd"])
+    new_m, new_s = np.asarray(scales["aug_mean"]), np.asarray(scales["aug_sd"])
+    if old_m.shape != new_m.shape:
+        raise ValueError(f"the model takes {new_m.size} augmented inputs "
+                         f"({scales.get('aug_names')}); the data gives {old_m.size}")
+    for s in data.splits().values():
+        s.aug = ((s.aug * old_s + old_m) - new_m) / new_s
+    data.scales = {**data.scales, **{k: scales[k] for k in
+                                     ("resistance_scale", "bp_mean", "bp_scale", "aug_mean",
+                                      "aug_sd")}}
+    return data
+
+
+def af_predict(model, data: SpinnData, split: BeatSplit) -> np.ndarray:
+    """(n, L) Pa: the encoder + adaptive-filter network's BP (``model.bp(code, head="af")``)."""
+    import torch
+
+    if split.n == 0:
+        return np.empty((0, data.scales["n_samples"]))
+    p = next(model.parameters())
+    with torch.no_grad():
+        r = torch.as_tensor(data.normalise_resistance(split.resistance), dtype=p.dtype,
+                            device=p.device)
+        y = torch.as_tensor(split.aug, dtype=p.dtype, device=p.device)
+        out = model.bp(model.encode(r, y), head="af").cpu().numpy().astype(float)
+    return data.denormalise_bp(out)
+
+
+def _velocity(model, meta, split: BeatSplit, max_beats: int, z: np.ndarray) -> float | None:
+    from .fields import reference_fields
+    from .train import predict
+
+    if split.n == 0:
+        return None
+    sub = split.take(np.arange(min(split.n, max_beats)))
+    at = {"r_over_a": np.asarray(VELOCITY_R_OVER_A), "z": z, "n_t": VELOCITY_N_T}
+    pred = predict(model, meta, sub, fields_at=at)
+    ref = reference_fields(sub.bp, sub.period, at["r_over_a"], at["z"], at["n_t"],
+                           hemodynamics=sub.hemodynamics or None)
+    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"])
+
+
+def _z_grid(meta: dict, model) -> np.ndarray:
+    """Axial positions (m) of the velocity grid: inlet, middle and outlet of the domain."""
+    a_bar = None
+    for block in (meta.get("physics") or {}, meta.get("scales") or {}, meta):
+        if isinstance(block, dict) and "a_bar" in block:
+            a_bar = float(block["a_bar"])
+            break
+    length = getattr(model, "z_length", None)
+    if a_bar is None or length is None:
+        return np.array([0.0])
+    return np.array([0.0, 0.5, 1.0]) * length * a_bar
+
+
+def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
+             velocity_beats: int = 64, log=print) -> dict:
+    """Evaluate the model in ``model_dir`` (written by `spinn.train.train`) on the test split
+    and test-exclusive subjects of ``data_path`` (one dataset file or a list); writes
+    ``model_dir/metrics.json`` and the figures (in ``out_dir``, default ``model_dir``) and
+    returns the metrics.  ``velocity_beats``: test beats on the velocity grid."""
+    from .baselines import fit_baselines
+    from .train import load_model, predict
+
+    model_dir = Path(model_dir)
+    if not (model_dir / "model.json").is_file():
+        raise ValueError(f"model = {str(model_dir)!r} has no model.json (a folder written by "
+                         "`wrist-bioz spinn train`)")
+    out_dir = Path(out_dir) if out_dir is not None else model_dir
+    if not out_dir.is_dir():
+        raise ValueError(f"out_dir = {str(out_dir)!r} does not exist")
+    if isinstance(velocity_beats, bool) or not isinstance(velocity_beats, int) \
+            or velocity_beats < 0:
+        raise ValueError(f"velocity_beats = {velocity_beats!r} is outside the allowed range: "
+                         "integer >= 0")
+    t0 = time.perf_counter()
+    model, meta = load_model(model_dir)
+    model.eval()
+    saved = meta["scales"]
+    config = meta.get("config", {})
+    data = load_spinn_data(data_path, {"data": saved["data_config"]}, seed=saved["seed"])
+    same = all(np.allclose(data.scales[k], saved[k], rtol=1e-9) for k in
+               ("resistance_scale", "bp_mean", "bp_scale", "aug_mean", "aug_sd"))
+    data = use_scales(data, saved)
+    splits = {"test": data.test, "test_subjects": data.test_subjects}
+    preds: dict[str, dict[str, np.ndarray]] = {s: {} for s in splits}
+    info: dict = {"model_dir": str(model_dir), "data": data.source, "same_data": bool(same),
+                  "counts": data.scales["counts"], "units": {"bp": "mmHg", "velocity": "cm/s"},
+                  "test_exclusive_subjects": sorted(set(data.test_subjects.subject.tolist())),
+                  "subject_key": saved["data_config"]["subject_key"], "seconds": {}}
+    for s, split in splits.items():
+        preds[s]["spinn"] = predict(model, meta, split)["bp"] if split.n else \
+            np.empty((0, data.scales["n_samples"]))
+    phase1 = model_dir / "phase1"
+    if (phase1 / "model.json").is_file():
+        af_model, _ = load_model(phase1)
+        af_model.eval()
+        info["encoder_af_weights"] = "phase1 (end of phase 1)"
+    else:
+        af_model = model
+        info["encoder_af_weights"] = "final model (no phase1/ snapshot found)"
+    for s, split in splits.items():
+        preds[s]["encoder_af"] = af_predict(af_model, data, split)
+    if baselines:
+        fitted = fit_baselines(data, config, seed=int(saved["seed"]))
+        info["seconds"]["baseline_fit"] = {k: b.fit_seconds for k, b in fitted.items()}
+        for s, split in splits.items():
+            for name, b in fitted.items():
+                preds[s][name] = b.predict(data, split)
+    t1 = time.perf_counter()
+    vel = {}
+    if velocity_beats:
+        z = _z_grid(meta, model)
+        info["velocity_grid"] = {"r_over_a": list(VELOCITY_R_OVER_A), "z_m": z.tolist(),
+                                 "n_t": VELOCITY_N_T, "max_beats": velocity_beats}
+        for s, split in splits.items():
+            vel[s] = _velocity(model, meta, split, velocity_beats, z)
+    info["seconds"]["velocity"] = time.perf_counter() - t1
+    metrics: dict = {}
+    for s, split in splits.items():
+        block = {}
+        for name, p in preds[s].items():
+            m = bp_metrics(p, split.bp)
+            m["velocity_rmse_cm_s"] = vel.get(s) if name == "spinn" else None
+            block[name] = m
+        if s == "test":
+            metrics.update(block)
+        else:
+            metrics["test_subjects"] = block
+    figs = {}
+    for s, split in splits.items():
+        if split.n:
+            tag = "" if s == "test" else "_test_subjects"
+            what = "test split" if s == "test" else "test-exclusive subjects"
+            figs[f"bland_altman{tag}"] = str(bland_altman_figure(
+                preds[s], split.bp, out_dir / f"bland_altman{tag}.png",
+                f"Bland-Altman, {what} ({split.n} beats)"))
+            figs[f"error_histogram{tag}"] = str(error_histogram_figure(
+                preds[s], split.bp, out_dir / f"error_histogram{tag}.png",
+                f"BP errors, {what} ({split.n} beats)"))
+    info["figures"] = figs
+    info["seconds"]["total"] = time.perf_counter() - t0
+    metrics["info"] = info
+    metrics = clean(metrics)
+    from studies.outputs import write_atomically
+    write_atomically(model_dir / "metrics.json",
+                     lambda tmp: Path(tmp).write_text(json.dumps(metrics, indent=2)))
+    if log:
+        log(format_table(metrics))
+    return metrics
+
+
+def format_table(metrics: dict) -> str:
+    """A plain-text table of the main metrics per model (test split, then test subjects)."""
+    rows = ["split          model        n  SBP r2  DBP r2  SBP MAE+-SD    DBP MAE+-SD  "
+            "  u_z RMS cm/s"]
+    for s, block in (("test", metrics), ("test_subjects", metrics.get("test_subjects", {}))):
+        for name, m in block.items():
+            if not isinstance(m, dict) or "sbp_r2" not in m:
+                continue
+            f = lambda v, w=6, p=3: "-".rjust(w) if v is None else f"{v:{w}.{p}f}"  # noqa
+            rows.append(f"{s:14s} {name:10s} {m['n']:4d} {f(m['sbp_r2'])}  {f(m['dbp_r2'])}  "
+                        f"{f(m['sbp_mae'], 5, 2)}+-{f(m['sbp_sd'], 5, 2)}  "
+                        f"{f(m['dbp_mae'], 5, 2)}+-{f(m['dbp_sd'], 5, 2)}  "
+                        f"{f(m['velocity_rmse_cm_s'], 8, 3)}")
+    return "\n".join(rows)
