@@ -1,0 +1,190 @@
+"""The sPINN architecture (Supp. Disc. 7.3, Fig. 4a): signal encoder, decoder, adaptive-filter
+(AF) network and the signal-tagged PINN.
+
+Sizes the paper gives: encoding M = 47; encoder = three 1-D convolutions with ReLU, then the
+augmented data y concatenated, then three linear layers (ReLU between); decoder = three
+linear layers each followed by ReLU, then three transposed convolutions (ReLU between);
+AF = four linear layers (ReLU between) -> BP beat; sPINN = six hidden layers of 100, tanh,
+input 3 + M + |y| (r, z, t, the encoding and y), output (p, u_z, u_r).
+
+Sizes the paper leaves open (our choices, options of `SPINN`): convolution channels
+(16, 32, 32), kernel 5, stride 2, padding 2 (each halves the length); encoder/decoder linear
+width 128; AF width 128.
+
+The *tag* that conditions the sPINN is [R^E, y] (M + k values): `encode` returns it; the
+decoder and AF read its first M entries.  The sPINN works in the non-dimensional variables of
+Supp. Disc. 7.4 (`spinn.physics.Scales`): r, z in units of a_bar, t = 2 pi t / T in
+[0, 2 pi], velocities in U, pressure (p - p_ref) / P.  Inside `fields` the inputs are mapped
+to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers set from the
+training data by `spinn.train`) so the network itself works with O(1) numbers; `fields`
+returns the non-dimensional p, u_z, u_r.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+
+def _conv_lengths(n: int, layers: int, kernel: int, stride: int, padding: int) -> list[int]:
+    lengths = [n]
+    for _ in range(layers):
+        lengths.append((lengths[-1] + 2 * padding - kernel) // stride + 1)
+    return lengths
+
+
+def _mlp(sizes: list[int], act: type[nn.Module], last_act: bool = False) -> nn.Sequential:
+    mods: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        mods.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2 or last_act:
+            mods.append(act())
+    return nn.Sequential(*mods)
+
+
+class Encoder(nn.Module):
+    """Resistance beat (B, L) + augmented data (B, k) -> encoding R^E (B, M)."""
+
+    def __init__(self, n_samples, n_aug, encoding, channels, kernel, width):
+        super().__init__()
+        pad, stride = kernel // 2, 2
+        self.lengths = _conv_lengths(n_samples, len(channels), kernel, stride, pad)
+        if self.lengths[-1] < 1:
+            raise ValueError(f"n_samples = {n_samples} is too short for {len(channels)} "
+                             f"stride-2 convolutions; allowed: >= {2 ** len(channels)}")
+        mods, c_in = [], 1
+        for c in channels:
+            mods += [nn.Conv1d(c_in, c, kernel, stride, pad), nn.ReLU()]
+            c_in = c
+        self.conv = nn.Sequential(*mods)
+        self.flat = channels[-1] * self.lengths[-1]
+        self.linear = _mlp([self.flat + n_aug, width, width, encoding], nn.ReLU)
+
+    def forward(self, resistance, aug):
+        h = self.conv(resistance[:, None, :]).flatten(1)
+        return self.linear(torch.cat([h, aug], dim=1))
+
+
+class Decoder(nn.Module):
+    """Encoding (B, M) -> reconstructed resistance beat (B, L): the encoder's mirror."""
+
+    def __init__(self, encoder: Encoder, encoding, channels, kernel, width):
+        super().__init__()
+        pad, stride = kernel // 2, 2
+        self.c0, self.l0 = channels[-1], encoder.lengths[-1]
+        self.linear = _mlp([encoding, width, width, encoder.flat], nn.ReLU, last_act=True)
+        mods = []
+        chans = list(channels[::-1]) + [1]
+        lengths = encoder.lengths[::-1]
+        for i in range(len(channels)):
+            l_in, l_out = lengths[i], lengths[i + 1]
+            extra = l_out - ((l_in - 1) * stride - 2 * pad + kernel)
+            mods.append(nn.ConvTranspose1d(chans[i], chans[i + 1], kernel, stride, pad,
+                                           output_padding=extra))
+            if i < len(channels) - 1:
+                mods.append(nn.ReLU())
+        self.deconv = nn.Sequential(*mods)
+
+    def forward(self, code):
+        h = self.linear(code).view(-1, self.c0, self.l0)
+        return self.deconv(h)[:, 0, :]
+
+
+class SPINN(nn.Module):
+    """Signal encoder + decoder + AF network + signal-tagged PINN (Supp. Disc. 7.3).
+
+    ``n_samples``: samples L of a beat; ``n_aug``: k augmented inputs; ``encoding``: M;
+    ``hidden``, ``layers``: the sPINN's width and number of hidden layers (tanh).
+    ``options``: ``channels`` (conv channels, default (16, 32, 32)), ``kernel`` (5),
+    ``width`` (encoder/decoder linear width, 128), ``af_width`` (128), ``z_length``
+    (domain length L_D / a_bar, non-dimensional, default 3.57 = 0.1 x the 4.35 cm segment
+    over 1.22 mm), ``seed`` (weight initialisation, default 0).
+    """
+
+    def __init__(self, n_samples: int, n_aug: int, encoding: int = 47, hidden: int = 100,
+                 layers: int = 6, **options):
+        super().__init__()
+        for name, v, low in (("n_samples", n_samples, 8), ("n_aug", n_aug, 0),
+                             ("encoding", encoding, 1), ("hidden", hidden, 1),
+                             ("layers", layers, 1)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"{name} = {v!r} is outside the allowed range: integer >= {low}")
+        channels = tuple(int(c) for c in options.pop("channels", (16, 32, 32)))
+        kernel = int(options.pop("kernel", 5))
+        width = int(options.pop("width", 128))
+        af_width = int(options.pop("af_width", 128))
+        z_length = float(options.pop("z_length", 0.1 * 4.35e-2 / 1.22e-3))
+        seed = options.pop("seed", 0)
+        if options:
+            raise ValueError(f"unknown SPINN option(s) {sorted(options)}; allowed: channels, "
+                             "kernel, width, af_width, z_length, seed")
+        if not (len(channels) >= 1 and min(channels) >= 1 and kernel >= 1 and kernel % 2 == 1):
+            raise ValueError(f"channels = {channels}, kernel = {kernel}; allowed: positive "
+                             "channels, odd kernel")
+        if not z_length > 0:
+            raise ValueError(f"z_length = {z_length} is outside the allowed range (0, inf)")
+        self.options = {"channels": list(channels), "kernel": kernel, "width": width,
+                        "af_width": af_width, "z_length": z_length, "seed": seed,
+                        "hidden": hidden, "layers": layers}
+        self.n_samples, self.n_aug, self.encoding = n_samples, n_aug, encoding
+        self.z_length = z_length
+        self.code_size = encoding + n_aug
+        gen_state = torch.random.get_rng_state()
+        torch.manual_seed(int(seed))
+        self.encoder = Encoder(n_samples, n_aug, encoding, channels, kernel, width)
+        self.decoder = Decoder(self.encoder, encoding, channels, kernel, width)
+        self.af = _mlp([encoding, af_width, af_width, af_width, n_samples], nn.ReLU)
+        self.pinn = _mlp([3 + self.code_size] + [hidden] * layers + [3], nn.Tanh)
+        torch.random.set_rng_state(gen_state)
+        # fixed affine maps (set by spinn.train from the data; saved in the state dict)
+        self.register_buffer("out_shift", torch.zeros(3))      # non-dimensional p, u_z, u_r
+        self.register_buffer("out_scale", torch.ones(3))
+        self.register_buffer("bp_affine", torch.tensor([0.0, 1.0]))  # p_nd -> normalised BP
+
+    # -- signal encoder component --------------------------------------------------------
+    def encode(self, resistance, aug):
+        """Normalised resistance (B, L) and augmented inputs (B, k) -> tag [R^E, y] (B, M+k)."""
+        return torch.cat([self.encoder(resistance, aug), aug], dim=1)
+
+    def reconstruct(self, code):
+        """Tag (B, M+k) -> reconstructed normalised resistance (B, L) (decoder)."""
+        return self.decoder(code[:, :self.encoding])
+
+    def af_bp(self, code):
+        """Tag -> normalised BP (B, L) from the adaptive-filter network (phase 1)."""
+        return self.af(code[:, :self.encoding])
+
+    def bp(self, code, head: str = "pinn"):
+        """Tag -> normalised BP (B, L): the sPINN's pressure on the inlet centreline
+        (r = 0, z = 0) at the beat's L sample times (``head="pinn"``), or the AF network's
+        prediction (``head="af"``)."""
+        if head == "af":
+            return self.af_bp(code)
+        if head != "pinn":
+            raise ValueError(f"head = {head!r} is not one of 'pinn', 'af'")
+        b, n = code.shape[0], self.n_samples
+        t = (2 * math.pi / n) * torch.arange(n, dtype=code.dtype, device=code.device)
+        t = t.repeat(b)
+        zeros = torch.zeros_like(t)
+        p, _, _ = self.fields(zeros, zeros, t, code.repeat_interleave(n, dim=0))
+        return (self.bp_affine[0] + self.bp_affine[1] * p).view(b, n)
+
+    # -- sPINN component -----------------------------------------------------------------
+    def fields(self, r, z, t, code):
+        """Non-dimensional (r, z, t) (N,) each and tags (N, M+k) -> p, u_z, u_r (N,) each."""
+        x = torch.stack([2 * r - 1, 2 * z / self.z_length - 1, t / math.pi - 1], dim=1)
+        o = self.pinn(torch.cat([x, code], dim=1)) * self.out_scale + self.out_shift
+        return o[:, 0], o[:, 1], o[:, 2]
+
+    def forward(self, r, z, t, resistance, aug):
+        """The combined model f(x_k) of 7.3.2: points and beats -> p, u_z, u_r."""
+        return self.fields(r, z, t, self.encode(resistance, aug))
+
+    def sizes(self) -> dict:
+        """Constructor arguments and parameter counts (saved in model.json)."""
+        count = lambda m: sum(p.numel() for p in m.parameters())     # noqa: E731
+        return {"n_samples": self.n_samples, "n_aug": self.n_aug, "encoding": self.encoding,
+                "code_size": self.code_size, "options": dict(self.options),
+                "parameters": {k: count(getattr(self, k)) for k in
+                               ("encoder", "decoder", "af", "pinn")}}

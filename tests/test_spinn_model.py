@@ -1,0 +1,79 @@
+"""sPINN architecture: shapes, the paper's sizes, seeding, the BP head, derivatives."""
+import math
+
+import pytest
+import torch
+
+from spinn.model import SPINN
+from spinn.physics import ns_residuals
+
+
+@pytest.mark.parametrize("n_samples", [64, 50, 37])
+def test_shapes(n_samples):
+    m = SPINN(n_samples, n_aug=2)
+    res, aug = torch.randn(5, n_samples), torch.randn(5, 2)
+    code = m.encode(res, aug)
+    assert code.shape == (5, 47 + 2)
+    assert torch.equal(code[:, 47:], aug)
+    assert m.reconstruct(code).shape == (5, n_samples)
+    assert m.bp(code).shape == (5, n_samples) and m.bp(code, head="af").shape == (5, n_samples)
+    p, uz, ur = m.fields(torch.rand(7), torch.rand(7), torch.rand(7), code[:1].expand(7, -1))
+    assert p.shape == uz.shape == ur.shape == (7,)
+
+
+def test_paper_sizes():
+    """sPINN: input 3 + M + |y|, six hidden layers of 100 with tanh, output 3 (7.3.2)."""
+    m = SPINN(64, n_aug=2)
+    lin = [x for x in m.pinn if isinstance(x, torch.nn.Linear)]
+    assert [x.in_features for x in lin] == [52] + [100] * 6
+    assert lin[-1].out_features == 3
+    assert sum(isinstance(x, torch.nn.Tanh) for x in m.pinn) == 6
+    n = 52 * 100 + 100 + 5 * (100 * 100 + 100) + 100 * 3 + 3
+    assert m.sizes()["parameters"]["pinn"] == n
+    convs = [x for x in m.encoder.conv if isinstance(x, torch.nn.Conv1d)]
+    assert len(convs) == 3
+    assert sum(isinstance(x, torch.nn.Linear) for x in m.encoder.linear) == 3
+    assert sum(isinstance(x, torch.nn.ConvTranspose1d) for x in m.decoder.deconv) == 3
+    assert sum(isinstance(x, torch.nn.Linear) for x in m.af) == 4
+
+
+def test_seeded_and_leaves_global_rng_alone():
+    torch.manual_seed(123)
+    before = torch.random.get_rng_state()
+    a, b = SPINN(64, 2, seed=3), SPINN(64, 2, seed=3)
+    assert torch.equal(torch.random.get_rng_state(), before)
+    for x, y in zip(a.state_dict().values(), b.state_dict().values()):
+        assert torch.equal(x, y)
+    c = SPINN(64, 2, seed=4)
+    assert not torch.equal(a.pinn[0].weight, c.pinn[0].weight)
+
+
+def test_bp_head_is_the_inlet_centreline_pressure():
+    m = SPINN(16, 1).double()
+    m.bp_affine.copy_(torch.tensor([0.5, 2.0]))
+    m.out_scale.copy_(torch.tensor([30.0, 1.0, 1e-3]))
+    code = m.encode(torch.randn(2, 16, dtype=torch.float64), torch.randn(2, 1,
+                                                                          dtype=torch.float64))
+    t = 2 * math.pi * torch.arange(16, dtype=torch.float64) / 16
+    zero = torch.zeros(16, dtype=torch.float64)
+    p, _, _ = m.fields(zero, zero, t, code[1:].expand(16, -1))
+    assert torch.allclose(m.bp(code)[1], 0.5 + 2.0 * p)
+
+
+def test_second_derivatives_exist():
+    m = SPINN(16, 1).double()
+    code = m.encode(torch.randn(1, 16, dtype=torch.float64),
+                    torch.randn(1, 1, dtype=torch.float64)).detach().expand(20, -1)
+    g = torch.Generator().manual_seed(0)
+    r, z, t = (torch.rand(20, generator=g, dtype=torch.float64) for _ in range(3))
+    e1, e2, e3 = ns_residuals(lambda r, z, t: m.fields(r, z, t, code), r, z, t, 3.0, 30.0)
+    assert all(torch.isfinite(e).all() and e.abs().max() > 0 for e in (e1, e2, e3))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="n_samples"):
+        SPINN(4, 2)
+    with pytest.raises(ValueError, match="unknown"):
+        SPINN(64, 2, colour="red")
+    with pytest.raises(ValueError, match="head"):
+        SPINN(64, 2).bp(torch.zeros(1, 49), head="decoder")
