@@ -1,0 +1,128 @@
+"""``wrist-bioz sweep`` and ``wrist-bioz study``: the paper's FEM sweeps, resumable, on a local
+process pool or a dask.distributed cluster (subcommands registered on the main parser).
+
+Both validate the whole study (``sweeps.check_study``) before any point runs, store each
+finished point under the store folder (default ``OUT/store``), write ``results.nc``,
+``results.csv``, ``regression.csv``, ``results.png`` and ``study.toml`` in ``OUT``, and end
+with one line ``points: N computed, M reused``.  Exit code 1 when a point failed.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def _compute_task():
+    """The FEM task function (``sweeps.compute_task``, or its home module)."""
+    from studies import sweeps
+    if hasattr(sweeps, "compute_task"):
+        return sweeps.compute_task
+    from studies.sweep_compute import compute_task
+    return compute_task
+
+
+def _check_run_options(args) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: at least 1 needed")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise ValueError("--scheduler: empty address; give e.g. tcp://host:8786")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    if args.store is not None and Path(args.store).exists() and not Path(args.store).is_dir():
+        raise ValueError(f"--store {args.store}: exists and is not a folder")
+
+
+def run_study(study, out, store=None, scheduler=None, workers=None, progress=True,
+              compute=None, log=print) -> int:
+    """Validate, run (resumable) and report ``study`` into ``out``; returns the exit code."""
+    from studies import report, sweeps
+    from studies.runner import run_tasks
+
+    sweeps.check_study(study)                     # every point, before any meshing
+    tasks = sweeps.plan(study)
+    out = Path(out)
+    store = Path(store) if store is not None else out / "store"
+    out.mkdir(parents=True, exist_ok=True)
+    summary = run_tasks(tasks, compute or _compute_task(), store, scheduler=scheduler,
+                        workers=workers, progress=progress)
+    ds = report.collect(study, store)
+    paths = report.write_report(study, ds, out)
+    sweeps.save_study(study, out / "study.toml")
+    for kind, path in paths.items():
+        log(f"{kind}: {path}")
+    code = 0
+    if summary.failed or summary.failures:
+        for key, message in summary.failures:
+            print(f"failed: {key}: {message}", file=sys.stderr)
+        print(f"{summary.failed} point(s) failed (NaN in the results); tracebacks in "
+              f"{store / 'failures'}; rerun the same command to retry only those",
+              file=sys.stderr)
+        code = 1
+    log(summary.line())
+    return code
+
+
+def _cmd_sweep(args) -> int:
+    from studies import sweeps
+
+    _check_run_options(args)
+    options = {k: getattr(args, k) for k in ("montage", "config", "frequency", "resolution",
+                                            "order") if getattr(args, k) is not None}
+    study = sweeps.study_for_sweep(args.name, phantoms=args.phantom or None, quick=args.quick,
+                                   values=args.values, **options)
+    return run_study(study, args.out, args.store, args.scheduler, args.workers,
+                     progress=not args.quiet)
+
+
+def _cmd_study(args) -> int:
+    from studies import sweeps
+
+    _check_run_options(args)
+    study = sweeps.load_study(args.file)
+    return run_study(study, args.out, args.store, args.scheduler, args.workers,
+                     progress=not args.quiet)
+
+
+def _run_options(p) -> None:
+    p.add_argument("--out", required=True, help="output folder (results.nc, results.csv, "
+                                                "regression.csv, results.png, study.toml)")
+    p.add_argument("--store", default=None, help="point store folder, may be shared between "
+                                                 "studies (default OUT/store)")
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address, "
+                                                     "e.g. tcp://host:8786 (default: a local "
+                                                     "process pool)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes "
+                                                             "(default: all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_commands(sub) -> None:
+    """Register ``sweep`` and ``study`` on ``sub`` (argparse subparsers)."""
+    from studies.sweeps import SWEEP_NAMES
+
+    sweep = sub.add_parser("sweep", help="one of the paper's FEM sweeps on the presets "
+                                         "(resumable; local pool or dask cluster)")
+    sweep.add_argument("name", metavar="NAME", help=f"one of {', '.join(SWEEP_NAMES)}")
+    sweep.add_argument("--phantom", action="append", default=None,
+                       help="preset name or .toml file (repeat; default: all four presets)")
+    sweep.add_argument("--quick", action="store_true", help="quick resolution and 3 values "
+                                                            "(ends and middle)")
+    sweep.add_argument("--values", type=float, nargs="+", default=None,
+                       help="the swept values in SI units (Hz, m or S/m)")
+    sweep.add_argument("--resolution", default=None, help="mesh resolution: quick, default, "
+                                                          "fine, f or \"fb,fe\"")
+    sweep.add_argument("--order", type=int, default=None, choices=(1, 2),
+                       help="Lagrange element order (default 1)")
+    sweep.add_argument("--montage", default=None, help="electrode layout (default smartwatch)")
+    sweep.add_argument("--config", default=None, help="drive/sense configuration (default a)")
+    sweep.add_argument("--frequency", type=float, default=None,
+                       help="Hz, for every sweep but the frequency sweep (default 50e3)")
+    _run_options(sweep)
+    sweep.set_defaults(run=_cmd_sweep)
+
+    study = sub.add_parser("study", help="a study file (TOML) or a shipped paper study")
+    study.add_argument("file", metavar="FILE", help="study .toml file or the name of a "
+                                                    "shipped study (paper-artery-radius, ...)")
+    _run_options(study)
+    study.set_defaults(run=_cmd_study)
