@@ -99,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     cli_phantoms.add_commands(sub)
     cli_sensitivity.add_commands(sub)
     cli_hemodynamics.add_commands(sub)
+    from spinn import cli as cli_spinn
+    cli_spinn.add_commands(sub)
     return parser
 
 

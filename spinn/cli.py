@@ -1,0 +1,156 @@
+"""``wrist-bioz spinn ...``: train, evaluate, and a tiny test dataset (subcommands registered
+on the main parser by `studies.cli`).
+
+* ``spinn train CONFIG.toml --data FILE [FILE ...] --out DIR [--device cpu|cuda]
+  [--no-resume] [--no-evaluate]``: `spinn.train.train`, then `spinn.evaluate.evaluate`;
+* ``spinn evaluate --model DIR --data FILE [FILE ...]``: DIR/metrics.json and the figures;
+* ``spinn tiny-data --out FILE.nc``: a small synthetic dataset for trying the pipeline.
+
+Everything is checked before any training: the config (TOML; unknown keys are errors naming
+the key), the data files, the output folder and the device; a bad value is one
+``wrist-bioz: error: ...`` line and exit code 2.
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+
+def load_config(path) -> dict:
+    """Read and validate a TOML configuration (``[data]``, ``[baselines]`` here; the model
+    and training sections by `spinn.train` when it offers ``check_config``)."""
+    from .baselines import check_baseline_config
+    from .data import check_data_config
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"config = {str(path)!r} does not exist")
+    try:
+        config = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"config = {str(path)!r} is not valid TOML: {exc}") from None
+    check_data_config(config)
+    check_baseline_config(config)
+    try:
+        from . import train as _train
+    except ImportError:                   # training not installed: nothing more to check
+        return config
+    check = getattr(_train, "check_config", None)
+    if check is not None:
+        check(config)
+    return config
+
+
+def config_seed(config: dict) -> int:
+    """The seed of a configuration (top-level ``seed`` or ``[train] seed``; default 0)."""
+    seed = config.get("seed", (config.get("train") or {}).get("seed", 0))
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is outside the allowed range: integer >= 0")
+    return seed
+
+
+def _check_device(device: str | None) -> None:
+    if device is None or device == "cpu":
+        return
+    import torch
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device = 'cuda' but no CUDA device is available here; use "
+                         "--device cpu (or leave it out: CUDA when present, else CPU)")
+
+
+def _cmd_train(args) -> int:
+    from .data import _paths, load_spinn_data
+    from .evaluate import evaluate
+
+    config = load_config(args.config)
+    seed = config_seed(config)
+    _paths(args.data)                                   # exist, before anything else
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out = {str(out)!r} exists and is not a folder")
+    if not out.parent.is_dir():
+        raise ValueError(f"--out = {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    _check_device(args.device)
+    data = load_spinn_data(args.data, config, seed=seed)
+    log = (lambda *_: None) if args.quiet else print
+    log(f"data: train {data.train.n}, val {data.val.n}, test {data.test.n}, "
+        f"test-exclusive subjects {data.test_subjects.n} beats")
+    from .train import train
+    out.mkdir(exist_ok=True)
+    model_dir = train(config, data, out, resume=not args.no_resume, device=args.device,
+                      log=log)
+    print(f"model: {model_dir}")
+    if not args.no_evaluate:
+        evaluate(model_dir, args.data, log=print)
+        print(f"metrics: {Path(model_dir) / 'metrics.json'}")
+    return 0
+
+
+def _cmd_evaluate(args) -> int:
+    from .data import _paths
+    from .evaluate import evaluate
+
+    model = Path(args.model)
+    if not (model / "model.json").is_file():
+        raise ValueError(f"--model = {str(model)!r} has no model.json (a folder written by "
+                         "`wrist-bioz spinn train`)")
+    _paths(args.data)
+    if args.velocity_beats < 0:
+        raise ValueError(f"--velocity-beats = {args.velocity_beats} is outside the allowed "
+                         "range: >= 0")
+    out = Path(args.out) if args.out else None
+    if out is not None and not out.is_dir():
+        raise ValueError(f"--out = {str(out)!r} is not an existing folder")
+    evaluate(model, args.data, out_dir=out, baselines=not args.no_baselines,
+             velocity_beats=args.velocity_beats, log=print)
+    print(f"metrics: {model / 'metrics.json'}")
+    return 0
+
+
+def _cmd_tiny(args) -> int:
+    from .data import tiny_dataset
+
+    path = tiny_dataset(Path(args.out), n_beats=args.n, seed=args.seed,
+                        n_subjects=args.subjects)
+    print(f"dataset: {path}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``spinn`` and its subcommands on ``sub`` (argparse subparsers)."""
+    spinn = sub.add_parser("spinn", help="signal-tagged PINN (Supp. Disc. 7): train, "
+                                         "evaluate, tiny test dataset")
+    ssub = spinn.add_subparsers(dest="spinn_command", required=True)
+
+    tr = ssub.add_parser("train", help="train (phases 1-3, resumable), then evaluate")
+    tr.add_argument("config", help="TOML configuration, e.g. spinn/configs/quick.toml")
+    tr.add_argument("--data", nargs="+", required=True,
+                    help="dataset NetCDF file(s) written by `wrist-bioz dataset`")
+    tr.add_argument("--out", required=True, help="output folder (checkpoint.pt, model.pt, "
+                                                 "model.json, losses.csv, metrics.json)")
+    tr.add_argument("--device", default=None, choices=("cpu", "cuda"),
+                    help="default: CUDA when present, else CPU")
+    tr.add_argument("--no-resume", action="store_true",
+                    help="start afresh even if DIR/checkpoint.pt exists")
+    tr.add_argument("--no-evaluate", action="store_true", help="train only")
+    tr.add_argument("--quiet", action="store_true", help="no per-epoch lines")
+    tr.set_defaults(run=_cmd_train)
+
+    ev = ssub.add_parser("evaluate", help="metrics.json and figures of a trained model and "
+                                          "the baselines")
+    ev.add_argument("--model", required=True, help="model folder written by spinn train")
+    ev.add_argument("--data", nargs="+", required=True, help="dataset NetCDF file(s)")
+    ev.add_argument("--out", default=None, help="folder of the figures (default: --model)")
+    ev.add_argument("--no-baselines", action="store_true",
+                    help="skip the linear and MLP baselines")
+    ev.add_argument("--velocity-beats", type=int, default=64,
+                    help="test beats compared with the forward model's velocity (default 64)")
+    ev.set_defaults(run=_cmd_evaluate)
+
+    tiny = ssub.add_parser("tiny-data", help="small synthetic dataset (generator beats, "
+                                             "nominal parameters) for trying the pipeline")
+    tiny.add_argument("--out", required=True, help="output NetCDF file (.nc)")
+    tiny.add_argument("--n", type=int, default=300, help="beats (default 300)")
+    tiny.add_argument("--subjects", type=int, default=6, help="labelled subjects (default 6)")
+    tiny.add_argument("--seed", type=int, default=0)
+    tiny.set_defaults(run=_cmd_tiny)
