@@ -33,9 +33,9 @@ def _check_run_options(args) -> None:
         raise ValueError(f"--store {args.store}: exists and is not a folder")
 
 
-def run_study(study, out, store=None, scheduler=None, workers=None, progress=True,
-              compute=None, log=print) -> int:
-    """Validate, run (resumable) and report ``study`` into ``out``; returns the exit code."""
+def execute_study(study, out, store=None, scheduler=None, workers=None, progress=True,
+                  compute=None):
+    """Validate, run (resumable) and report ``study`` into ``out``: (RunSummary, paths)."""
     from studies import report, sweeps
     from studies.runner import run_tasks
 
@@ -48,18 +48,32 @@ def run_study(study, out, store=None, scheduler=None, workers=None, progress=Tru
                         workers=workers, progress=progress)
     ds = report.collect(study, store)
     paths = report.write_report(study, ds, out)
-    sweeps.save_study(study, out / "study.toml")
+    paths["study"] = out / "study.toml"
+    sweeps.save_study(study, paths["study"])
+    paths["store"] = store
+    return summary, paths
+
+
+def report_failures(summary, store) -> int:
+    """List failed tasks on stderr; the exit code (1 when a point failed)."""
+    if not (summary.failed or summary.failures):
+        return 0
+    for key, message in summary.failures:
+        print(f"failed: {key}: {message}", file=sys.stderr)
+    print(f"{summary.failed} point(s) failed (NaN in the results); tracebacks in "
+          f"{Path(store) / 'failures'}; rerun the same command to retry only those",
+          file=sys.stderr)
+    return 1
+
+
+def run_study(study, out, store=None, scheduler=None, workers=None, progress=True,
+              compute=None) -> int:
+    """`execute_study`, then print the output paths and the ``points:`` line; exit code."""
+    summary, paths = execute_study(study, out, store, scheduler, workers, progress, compute)
     for kind, path in paths.items():
-        log(f"{kind}: {path}")
-    code = 0
-    if summary.failed or summary.failures:
-        for key, message in summary.failures:
-            print(f"failed: {key}: {message}", file=sys.stderr)
-        print(f"{summary.failed} point(s) failed (NaN in the results); tracebacks in "
-              f"{store / 'failures'}; rerun the same command to retry only those",
-              file=sys.stderr)
-        code = 1
-    log(summary.line())
+        print(f"{kind}: {path}")
+    code = report_failures(summary, paths["store"])
+    print(summary.line())
     return code
 
 
