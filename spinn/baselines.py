@@ -88,7 +88,7 @@ class Baseline:
 
 def make_model(name: str, options: dict, seed: int = 0, n_train: int = 10**9):
     """The unfitted scikit-learn estimator of baseline ``name`` (``n_train``: training beats,
-    caps the MLP's batch size)."""
+    caps the MLP's batch size at the 90 % it fits on; 10 % is its early-stopping set)."""
     if name == "linear":
         from sklearn.linear_model import LinearRegression
         return LinearRegression()
@@ -97,7 +97,8 @@ def make_model(name: str, options: dict, seed: int = 0, n_train: int = 10**9):
         return MLPRegressor(hidden_layer_sizes=tuple(options["mlp_hidden"]),
                             alpha=options["mlp_alpha"],
                             learning_rate_init=options["mlp_learning_rate"],
-                            batch_size=min(options["mlp_batch_size"], n_train),
+                            batch_size=min(options["mlp_batch_size"],
+                                           max(1, int(0.9 * n_train))),
                             max_iter=options["mlp_max_iter"], early_stopping=True,
                             validation_fraction=0.1, n_iter_no_change=20,
                             random_state=seed)

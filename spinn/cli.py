@@ -37,8 +37,13 @@ def load_config(path) -> dict:
         return config
     check = getattr(_train, "check_config", None)
     if check is not None:
-        check(config)
+        check(training_config(config))
     return config
+
+
+def training_config(config: dict) -> dict:
+    """``config`` without the sections `spinn.train` does not read (``[baselines]``)."""
+    return {k: v for k, v in config.items() if k != "baselines"}
 
 
 def config_seed(config: dict) -> int:
@@ -77,11 +82,11 @@ def _cmd_train(args) -> int:
         f"test-exclusive subjects {data.test_subjects.n} beats")
     from .train import train
     out.mkdir(exist_ok=True)
-    model_dir = train(config, data, out, resume=not args.no_resume, device=args.device,
-                      log=log)
+    model_dir = train(training_config(config), data, out, resume=not args.no_resume,
+                      device=args.device, log=log)
     print(f"model: {model_dir}")
     if not args.no_evaluate:
-        evaluate(model_dir, args.data, log=print)
+        evaluate(model_dir, args.data, baseline_config=config, log=print)
         print(f"metrics: {Path(model_dir) / 'metrics.json'}")
     return 0
 

@@ -132,7 +132,8 @@ def bland_altman_figure(preds: dict[str, np.ndarray], ref_bp, path, title: str =
             ax = axes[i, j]
             a, b = f(pred, axis=1), f(ref, axis=1)
             diff, mean = a - b, 0.5 * (a + b)
-            ax.scatter(mean, diff, s=4, alpha=0.5, color="tab:blue", lw=0)
+            ax.scatter(mean, diff, s=8 if diff.size < 500 else 3, alpha=0.6, lw=0,
+                       color="tab:blue")
             if diff.size > 1:
                 me, sd = diff.mean(), diff.std(ddof=1)
                 for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
@@ -236,11 +237,14 @@ def _z_grid(meta: dict, model) -> np.ndarray:
 
 
 def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
-             velocity_beats: int = 64, log=print) -> dict:
+             velocity_beats: int = 64, baseline_config: dict | None = None,
+             log=print) -> dict:
     """Evaluate the model in ``model_dir`` (written by `spinn.train.train`) on the test split
     and test-exclusive subjects of ``data_path`` (one dataset file or a list); writes
     ``model_dir/metrics.json`` and the figures (in ``out_dir``, default ``model_dir``) and
-    returns the metrics.  ``velocity_beats``: test beats on the velocity grid."""
+    returns the metrics.  ``velocity_beats``: test beats on the velocity grid;
+    ``baseline_config``: a config whose ``[baselines]`` table sets the baselines (default:
+    that of the model's config, else `spinn.baselines.BASELINE_DEFAULTS`)."""
     from .baselines import fit_baselines
     from .train import load_model, predict
 
@@ -284,7 +288,7 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
     for s, split in splits.items():
         preds[s]["encoder_af"] = af_predict(af_model, data, split)
     if baselines:
-        fitted = fit_baselines(data, config, seed=int(saved["seed"]))
+        fitted = fit_baselines(data, baseline_config or config, seed=int(saved["seed"]))
         info["seconds"]["baseline_fit"] = {k: b.fit_seconds for k, b in fitted.items()}
         for s, split in splits.items():
             for name, b in fitted.items():
