@@ -1,62 +1,87 @@
-"""One-parameter sweeps (a blood conductivity, a frequency-free contrast) without one full
-solve per value.
+"""Parameter sweeps (a blood conductivity, a frequency) without one full solve per value.
 
-Changing one tissue's admittivity c changes the system affinely: (A0 + c A1) x = b0 + c b1.
-x(c) is a smooth (rational) function of c, so a handful of full solutions span it to solver
-accuracy.  `affine_sweep` is a greedy reduced basis: it solves fully at the value whose
-reduced (Galerkin) solution has the largest residual, adds that solution to the basis, and
-stops when every value's residual, computed in the full space, is below the tolerance, the
-same criterion as a full solve.  Snapshots are solved 100x tighter than that tolerance (a
-basis of inexact snapshots cannot certify its own tolerance); full solves after the first
-reuse the first one's AMG preconditioner and start from the reduced solution.
+A system whose matrix and right-hand side are affine in a few parameter functions,
+
+    A(mu) = sum_q theta_q(mu) A_q,    b(mu) = sum_r phi_r(mu) b_r,
+
+has a solution x(mu) that is a smooth (rational) function of the coefficients, so a handful
+of full solutions span it to solver accuracy.  `multi_affine_sweep` is a greedy reduced
+basis: it solves fully at the point whose reduced (Galerkin) solution has the largest
+residual, adds that solution to the basis, and stops when every point's residual, computed
+in the full space, is below the tolerance, the same criterion as a full solve.  Snapshots are
+solved 100x tighter than that tolerance (a basis of inexact snapshots cannot certify its own
+tolerance); full solves start from the reduced solution and, by default, reuse the first
+one's AMG preconditioner.  `affine_sweep` is the one-parameter case (A0 + c A1) x = b0 + c b1;
+`electrode_terms` splits an `ElectrodeSystem`'s grounded matrix into per-tissue terms, so a
+frequency sweep is A(f) = C + sum_t gamma_t(f) T_t.
 """
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from .solve import LinearSolver, SolverError
 
 
-def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto",
-                 max_full_solves: int | None = None, coarse_space=None):
-    """Solutions x(c) (n, len(values)) of (a0 + c a1) x = b0 + c b1 and an info dict
-    (number of full solves, residuals).  b0, b1: (n,) arrays."""
-    values = np.asarray(values)
-    if values.ndim != 1 or values.size == 0:
-        raise ValueError("values: need a non-empty 1-D sequence")
-    a0, a1 = a0.tocsr(), a1.tocsr()
-    dtype = np.result_type(a0.dtype, a1.dtype, b0.dtype, b1.dtype, values.dtype)
-    n = a0.shape[0]
-    limit = max_full_solves or values.size
+def multi_affine_sweep(terms, theta, rhs_terms, phi, tol: float = 1e-10, method: str = "auto",
+                       max_full_solves: int | None = None, coarse_space=None,
+                       pc_matrix=None, reuse_preconditioner: bool = True):
+    """Solutions x (n, m) of (sum_q theta[i, q] terms[q]) x_i = sum_r phi[i, r] rhs_terms[r]
+    for the m parameter points i, and an info dict (full solves, the points solved at,
+    residuals).
+
+    ``theta`` (m, Q) and ``phi`` (m, R): the coefficients at each point.  ``pc_matrix``:
+    optional callable i -> real SPD matrix the AMG preconditioner of a full solve at point i
+    is built from (e.g. the modulus of complex admittivities); ``reuse_preconditioner``: the
+    first AMG hierarchy serves every later full solve (False: each builds its own, for
+    coefficients that change by orders of magnitude across the sweep)."""
+    terms = [sp.csr_matrix(t) for t in terms]
+    rhs_terms = [np.asarray(b) for b in rhs_terms]
+    theta, phi = np.atleast_2d(np.asarray(theta)), np.atleast_2d(np.asarray(phi))
+    m = theta.shape[0]
+    if m == 0 or theta.shape[1] != len(terms) or phi.shape != (m, len(rhs_terms)):
+        raise ValueError(f"theta {theta.shape} and phi {phi.shape}: need one row per point "
+                         f"(at least one) and one column per term ({len(terms)} matrices, "
+                         f"{len(rhs_terms)} right-hand sides)")
+    dtype = np.result_type(*[t.dtype for t in terms], *[b.dtype for b in rhs_terms],
+                           theta.dtype, phi.dtype)
+    n = terms[0].shape[0]
+    limit = max_full_solves or m
     basis = np.zeros((n, 0), dtype=dtype)
-    a0v, a1v = basis.copy(), basis.copy()   # a0 @ basis, a1 @ basis
+    images = [basis.copy() for _ in terms]          # terms[q] @ basis
     first: LinearSolver | None = None
-    x = np.zeros((n, values.size), dtype=dtype)
-    residual = np.full(values.size, np.inf)
-    rhs = [b0 + c * b1 for c in values]
+    x = np.zeros((n, m), dtype=dtype)
+    residual = np.full(m, np.inf)
+    rhs = [sum(phi[i, r] * rhs_terms[r] for r in range(len(rhs_terms))) for i in range(m)]
     norms = np.array([max(np.linalg.norm(r), 1e-300) for r in rhs])
-    full = []
+    full, iterations = [], []
     while True:
         if basis.shape[1]:
-            g0, g1 = basis.conj().T @ a0v, basis.conj().T @ a1v
-            for i, c in enumerate(values):
-                y = np.linalg.solve(g0 + c * g1, basis.conj().T @ rhs[i])
+            reduced = [basis.conj().T @ v for v in images]
+            for i in range(m):
+                g = sum(theta[i, q] * reduced[q] for q in range(len(terms)))
+                y = np.linalg.solve(g, basis.conj().T @ rhs[i])
                 x[:, i] = basis @ y
-                residual[i] = np.linalg.norm(a0v @ y + c * (a1v @ y) - rhs[i]) / norms[i]
+                r = sum(theta[i, q] * (images[q] @ y) for q in range(len(terms))) - rhs[i]
+                residual[i] = np.linalg.norm(r) / norms[i]
         worst = int(np.argmax(residual))
         if residual[worst] <= tol:
             break
         if len(full) >= limit:
             raise SolverError(f"parameter sweep: residual {residual[worst]:.2e} above "
                               f"{tol:.1e} after {len(full)} full solves")
-        a = (a0 + values[worst] * a1).tocsr()
-        solver = LinearSolver(a, method, 1e-2 * tol, preconditioner_from=first,
-                              coarse_space=coarse_space)
+        a = sum(theta[worst, q] * terms[q] for q in range(len(terms))).tocsr()
+        lend = first if reuse_preconditioner else None
+        solver = LinearSolver(a, method, 1e-2 * tol, preconditioner_from=lend,
+                              coarse_space=coarse_space,
+                              pc_matrix=None if pc_matrix is None or lend is not None
+                              else pc_matrix(worst))
         if solver.method == "amg" and first is None:
             first = solver
         guess = x[:, worst] if basis.shape[1] else None
-        sol, _ = solver.solve(rhs[worst], x0=guess)
-        full.append(float(values[worst]))
+        sol, info = solver.solve(rhs[worst], x0=guess)
+        full.append(worst)
+        iterations.append(int(info["iterations"][0]))
         # orthonormalise the new snapshot against the basis (twice, for stability)
         v = sol.astype(dtype)
         for _ in range(2):
@@ -64,9 +89,66 @@ def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto
         norm = np.linalg.norm(v)
         if norm <= 1e-14 * np.linalg.norm(sol):
             # already in the span: the reduced system, not the basis, misses the tolerance
-            raise SolverError(f"parameter sweep: the reduced system at {values[worst]!r} "
+            raise SolverError(f"parameter sweep: the reduced system at point {worst} "
                               f"misses the tolerance {tol:.1e} with an exact basis")
         basis = np.column_stack([basis, v / norm])
-        a0v = np.column_stack([a0v, a0 @ basis[:, -1]])
-        a1v = np.column_stack([a1v, a1 @ basis[:, -1]])
-    return x, {"full_solves": len(full), "solved_at": full, "residual": residual.tolist()}
+        images = [np.column_stack([img, t @ basis[:, -1]]) for img, t in zip(images, terms)]
+    return x, {"full_solves": len(full), "solved_at": full, "iterations": iterations,
+               "residual": residual.tolist()}
+
+
+def affine_sweep(a0, a1, b0, b1, values, tol: float = 1e-10, method: str = "auto",
+                 max_full_solves: int | None = None, coarse_space=None):
+    """Solutions x(c) (n, len(values)) of (a0 + c a1) x = b0 + c b1 and an info dict
+    (number of full solves, the values solved at, residuals).  b0, b1: (n,) arrays."""
+    values = np.asarray(values)
+    if values.ndim != 1 or values.size == 0:
+        raise ValueError("values: need a non-empty 1-D sequence")
+    coeff = np.column_stack([np.ones_like(values), values])
+    x, info = multi_affine_sweep([a0, a1], coeff, [b0, b1], coeff, tol=tol, method=method,
+                                 max_full_solves=max_full_solves, coarse_space=coarse_space)
+    info["solved_at"] = [float(values[i]) for i in info["solved_at"]]
+    return x, info
+
+
+def electrode_terms(system, groups: dict, far_field_order: int):
+    """Affine split of an `ElectrodeSystem`'s grounded reduced matrix.
+
+    ``groups``: {name: [mesh tissues]} whose regions share one admittivity.  Returns
+    (const, {name: T}) with system matrix = const + sum_g gamma_g T_g, grounded as
+    `ElectrodeSystem.solve` grounds a closed mesh (const carries the pinned unknown's unit
+    diagonal and any complete-electrode-model blocks), and ``pin`` (the pinned unknown or
+    None)."""
+    ops, size = system.ops, system.size
+    listed = [t for ts in groups.values() for t in ts]
+    missing = sorted(set(ops.stiffness) - set(listed))
+    if missing or len(listed) != len(set(listed)):
+        raise ValueError(f"groups must list every tissue of the mesh once; missing "
+                         f"{missing}, listed {sorted(listed)}")
+    pad = size - system.n_field
+
+    def reduce(mat):
+        r = (system.prolong.T @ mat @ system.prolong).tocsr()
+        return sp.block_diag([r, sp.csr_matrix((pad, pad))]).tocsr() if pad else r
+    out = {g: reduce(sum(ops.tissue_matrix(t, far_field_order) for t in ts))
+           for g, ts in groups.items()}
+    if system.cem:
+        # the complete electrode model's blocks do not depend on the admittivities
+        ref = {t: 1.0 for t in listed}
+        const = (system.matrix(ref, far_field_order)
+                 - sum(out.values(), sp.csr_matrix((size, size)))).tocsr()
+    else:
+        const = sp.csr_matrix((size, size))
+    pin = None
+    if not ops.robin:
+        used = set(system.unknown_of.values())
+        pin = next(i for i in range(size) if i not in used)
+        keep = np.ones(size)
+        keep[pin] = 0.0
+        mask = sp.diags(keep)
+        out = {g: (mask @ t @ mask).tocsr() for g, t in out.items()}
+        const = (mask @ const @ mask + sp.csr_matrix(([1.0], ([pin], [pin])),
+                                                     shape=(size, size))).tocsr()
+    for t in (const, *out.values()):
+        t.eliminate_zeros()
+    return const, out, pin

@@ -1,0 +1,237 @@
+"""The FEM work of a study task (`studies.sweeps.plan`): one mesh per task, reused.
+
+- blood conductivity and frequency: the points differ only in admittivities, and the
+  electrode system's matrix is affine in them, A = C + sum_t gamma_t T_t (`fem.sweep.
+  electrode_terms`), so one greedy reduced basis (`fem.sweep.multi_affine_sweep`) serves all
+  points with a handful of full solves, each point certified by its full residual;
+- artery radius and depth: the nominal mesh is morphed to each point's anatomy
+  (`phantoms.morph`: one topology, no remeshing noise), reassembled, and solved from the
+  Galerkin projection on the previous points' solutions, preconditioned by the nominal
+  point's AMG hierarchy;
+- electrode shift: a fresh mesh per point (each point is its own task).
+
+Every point goes to the store as soon as it is done, with R_ohm, X_ohm (Z = R + iX of the
+study's configuration), dofs, tets, cpu_s (process CPU seconds, a shared cost split evenly
+over the points that shared it) and the solver's numbers.
+"""
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+
+import numpy as np
+
+from fem.assemble import TissueOperators
+from fem.electrodes import ElectrodeSystem
+from fem.solve import LinearSolver
+from fem.sweep import electrode_terms, multi_affine_sweep
+
+from . import sweeps
+
+#: relative residual every point is solved to (full or certified reduced solution)
+TOL = 1e-9
+#: an AMG hierarchy is reused across a sweep's full solves when no tissue's |admittivity|
+#: changes by more than this factor (the frequency sweep changes skin's by > 100)
+REUSE_BELOW = 4.0
+_CACHE: OrderedDict = OrderedDict()      # mesh-input hash -> WristPhantom (this process)
+_CACHE_SIZE = 2
+
+
+def build_phantom(anatomy, montage, resolution):
+    """The meshed phantom (`phantoms.wrist.build_wrist`), remembered for the last
+    ``_CACHE_SIZE`` mesh inputs of this process (a worker that runs several tasks of one
+    geometry, e.g. a preset's blood and frequency sweeps, meshes it once)."""
+    from phantoms.wrist import anatomy_hash, build_wrist
+    key = anatomy_hash(anatomy, montage, resolution)
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    phantom = build_wrist(anatomy, montage, resolution)
+    phantom.info["mesh_hash"] = key
+    _CACHE[key] = phantom
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return phantom
+
+
+class ConfigurationSystem:
+    """One drive/sense configuration on one mesh: the grounded electrode system split into
+    tissue terms, its right-hand side and the read-out of Z."""
+
+    def __init__(self, phantom, config: str, order: int):
+        t0 = time.perf_counter()
+        self.phantom = phantom
+        self.ops = TissueOperators(phantom.tmesh, order=order)
+        self.system = ElectrodeSystem(self.ops, contact_impedance=phantom.montage.contact_impedance)
+        self.groups = {}
+        for region in self.ops.stiffness:
+            self.groups.setdefault(phantom.region_tissue.get(region, region), []).append(region)
+        # far-field order 2 (zero net current); irrelevant on the closed wrist mesh
+        self.const, self.terms, _ = electrode_terms(self.system, self.groups, 2)
+        ip, im, self.vp, self.vm = phantom.montage.configuration(config)
+        self.b = np.zeros(self.system.size)
+        self.b[self.system.unknown_of[ip]] += 1.0
+        self.b[self.system.unknown_of[im]] -= 1.0
+        self.coarse = self.system.coarse_space()
+        self.assembly_s = time.perf_counter() - t0
+
+    def coefficients(self, frequency: float, overrides: dict) -> np.ndarray:
+        """(1, gamma_t ...) in the order of ``terms``: the constant and each tissue's
+        admittivity (S/m) at ``frequency`` (Hz) with conductivity ``overrides``."""
+        gamma = self.phantom.admittivities(frequency, overrides)
+        out = [1.0]
+        for tissue, regions in self.groups.items():
+            values = {gamma[r] for r in regions}
+            if len(values) != 1:
+                raise ValueError(f"regions {regions} of tissue {tissue} have different "
+                                 f"admittivities {values}; a sweep overrides whole tissues")
+            out.append(values.pop())
+        return np.array(out, dtype=complex)
+
+    def matrix(self, coeff):
+        return (coeff[0] * self.const
+                + sum(c * t for c, t in zip(coeff[1:], self.terms.values()))).tocsr()
+
+    def pc_matrix(self, coeff):
+        """The real SPD matrix AMG is built from: the modulus of the admittivities (as
+        `ElectrodeSystem.solve`)."""
+        return (self.const.real + sum(abs(c) * t for c, t in
+                                      zip(coeff[1:], self.terms.values()))).tocsr()
+
+    def impedance(self, x) -> complex:
+        u = self.system.unknown_of
+        return complex(x[u[self.vp]] - x[u[self.vm]])
+
+    @property
+    def dofs(self) -> int:
+        return int(self.ops.ndofs)
+
+    @property
+    def tets(self) -> int:
+        return int(self.phantom.tmesh.mesh.t.shape[1])
+
+
+def _result(z: complex, cs: ConfigurationSystem, cpu_s: float, **extra) -> dict:
+    return {"R_ohm": z.real, "X_ohm": z.imag, "dofs": cs.dofs, "tets": cs.tets,
+            "cpu_s": round(cpu_s, 3), "mesh_hash": cs.phantom.info.get("mesh_hash"),
+            "min_quality": cs.phantom.info.get("min_quality"), **extra}
+
+
+def _same(points, *keys):
+    for k in keys:
+        values = {str(p[k]) for p in points}
+        if len(values) != 1:
+            raise ValueError(f"a task's points must share {k}; got {sorted(values)}")
+
+
+def _nominal(points):
+    p = points[0]
+    anatomy = sweeps.presets.load(p["phantom"])
+    return anatomy, sweeps.mesh_resolution(p["resolution"])
+
+
+def admittivity_sweep(points, store) -> None:
+    """Points that differ only in tissue admittivities (frequency, blood conductivity): one
+    mesh, one reduced basis."""
+    c0 = time.process_time()
+    anatomy, resolution = _nominal(points)
+    phantom = build_phantom(anatomy, sweeps.point_montage(
+        {**points[0], "nominal": True}, anatomy), resolution)
+    cs = ConfigurationSystem(phantom, points[0]["config"], int(points[0]["order"]))
+    theta = np.array([cs.coefficients(*sweeps.point_physics(p)) for p in points])
+    spread = np.abs(theta[:, 1:]).max(axis=0) / np.abs(theta[:, 1:]).min(axis=0)
+    x, info = multi_affine_sweep([cs.const, *cs.terms.values()], theta, [cs.b],
+                                 np.ones((len(points), 1)), tol=TOL,
+                                 coarse_space=cs.coarse, pc_matrix=lambda i: cs.pc_matrix(theta[i]),
+                                 reuse_preconditioner=bool(spread.max() < REUSE_BELOW))
+    cpu = (time.process_time() - c0) / len(points)
+    for i, p in enumerate(points):
+        store.put(p, _result(cs.impedance(x[:, i]), cs, cpu, full_solves=info["full_solves"],
+                             snapshot=i in info["solved_at"], residual=info["residual"][i],
+                             iterations=info["iterations"]))
+
+
+def _solve(cs, coeff, first=None, previous=()):
+    """Full solve of one configuration system; the initial guess is the Galerkin solution
+    in the span of ``previous`` solutions (same unknowns), the preconditioner ``first``'s."""
+    a = cs.matrix(coeff)
+    guess = None
+    if previous:
+        basis, _ = np.linalg.qr(np.column_stack(previous))
+        y = np.linalg.solve(basis.conj().T @ (a @ basis), basis.conj().T @ cs.b)
+        guess = basis @ y
+    solver = LinearSolver(a, "auto", TOL, preconditioner_from=first, coarse_space=cs.coarse,
+                          pc_matrix=None if first is not None else cs.pc_matrix(coeff))
+    x, info = solver.solve(cs.b, x0=guess)
+    return x, solver, int(info["iterations"][0])
+
+
+def morph_sweep(points, store) -> None:
+    """Artery radius or depth: the nominal mesh morphed to every point (one topology)."""
+    from phantoms.morph import morph_phantom
+    c0 = time.process_time()
+    anatomy, resolution = _nominal(points)
+    nominal_pt = {**points[0], "nominal": True}
+    phantom = build_phantom(anatomy, sweeps.point_montage(nominal_pt, anatomy), resolution)
+    config, order = points[0]["config"], int(points[0]["order"])
+    cs = ConfigurationSystem(phantom, config, order)
+    coeff = cs.coefficients(*sweeps.point_physics(points[0]))
+    mesh_cpu = time.process_time() - c0
+    x0, first, iters = _solve(cs, coeff)
+    first = first if first.method == "amg" else None
+    previous = [x0]
+    nominal_value = sweeps.nominal_value(points[0]["sweep"], anatomy, points[0]["frequency"])
+    order_ = sorted(range(len(points)), key=lambda i: (not points[i]["nominal"],
+                                                       abs(points[i]["value"] - nominal_value)))
+    done_cpu = time.process_time()
+    for i in order_:
+        p = points[i]
+        c1 = time.process_time()
+        if p["nominal"] or p["value"] == nominal_value:
+            x, n_it, q = x0, iters, phantom.info.get("min_quality")
+            cpu = done_cpu - c0
+        else:
+            morphed = morph_phantom(phantom, sweeps.point_anatomy(p, anatomy))
+            cp = ConfigurationSystem(morphed, config, order)
+            x, _, n_it = _solve(cp, coeff, first, previous)
+            previous.append(x)
+            q = morphed.info["min_quality"]
+            cpu = time.process_time() - c1 + mesh_cpu / len(points)
+        store.put(p, _result(cs.impedance(x), cs, cpu, iterations=n_it, min_quality=q,
+                             morphed=not p["nominal"] and p["value"] != nominal_value))
+
+
+def remesh_point(point, store) -> None:
+    """A point with its own mesh (electrode shift)."""
+    c0 = time.process_time()
+    anatomy = sweeps.point_anatomy(point, sweeps.presets.load(point["phantom"]))
+    phantom = build_phantom(anatomy, sweeps.point_montage(point, anatomy),
+                            sweeps.mesh_resolution(point["resolution"]))
+    cs = ConfigurationSystem(phantom, point["config"], int(point["order"]))
+    x, _, n_it = _solve(cs, cs.coefficients(*sweeps.point_physics(point)))
+    store.put(point, _result(cs.impedance(x), cs, time.process_time() - c0, iterations=n_it))
+
+
+def compute_task(task, store_root: str) -> None:
+    """Compute every point of ``task`` (points of one phantom and sweep) and put each in
+    the `studies.runner.PointStore` at ``store_root`` as soon as it is done."""
+    from threadpoolctl import threadpool_limits
+
+    from .runner import PointStore
+    points = list(task.points)
+    if not points:
+        return
+    _same(points, "phantom", "sweep", "montage", "config", "resolution", "order", "frequency")
+    store = PointStore(store_root)
+    sweep = points[0]["sweep"]
+    # level-1 BLAS (Krylov dot products) gains nothing from threads; the pool owns the cores
+    with threadpool_limits(1):
+        if sweep in ("frequency", "blood-conductivity"):
+            admittivity_sweep(points, store)
+        elif sweep in ("artery-radius", "artery-depth"):
+            morph_sweep(points, store)
+        elif sweep == "electrode-shift":
+            for p in points:
+                remesh_point(p, store)
+        else:
+            raise ValueError(f"sweep = {sweep!r}: allowed {', '.join(sweeps.SWEEP_NAMES)}")
