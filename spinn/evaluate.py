@@ -120,59 +120,84 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def bland_altman_figure(preds: dict[str, np.ndarray], ref_bp, path, title: str = "") -> Path:
-    """Bland-Altman plots (rows: models, columns: SBP, DBP) of predicted vs reference beats
-    (Pa): difference against mean, with mean error and 95 % limits of agreement."""
+def _groups(groups) -> list[tuple[str, dict, np.ndarray]]:
+    """[(label, {model: pred (n, L) Pa}, ref (n, L) Pa)] with beats, in mmHg."""
+    out = []
+    for label, (preds, ref) in groups.items():
+        ref = np.asarray(ref, float) / MMHG
+        if ref.shape[0]:
+            out.append((label, {n: np.asarray(p, float) / MMHG for n, p in preds.items()},
+                        ref))
+    if not out:
+        raise ValueError("groups have no beats; nothing to plot")
+    return out
+
+
+def bland_altman_figure(groups: dict, path, title: str = "") -> Path:
+    """Bland-Altman plots of predicted vs reference beats: ``groups`` maps a label (e.g.
+    "test split") to (``{model: pred}``, ``ref``), beats (n, L) in Pa; rows: models,
+    columns: SBP and DBP of each group; difference against mean with the mean error (solid)
+    and 95 % limits of agreement (dashed)."""
     plt = _plt()
-    ref = np.asarray(ref_bp, float) / MMHG
-    fig, axes = plt.subplots(len(preds), 2, figsize=(9, 2.6 * len(preds)), squeeze=False)
-    for i, (name, pred) in enumerate(preds.items()):
-        pred = np.asarray(pred, float) / MMHG
-        for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
-            ax = axes[i, j]
-            a, b = f(pred, axis=1), f(ref, axis=1)
-            diff, mean = a - b, 0.5 * (a + b)
-            ax.scatter(mean, diff, s=8 if diff.size < 500 else 3, alpha=0.6, lw=0,
-                       color="tab:blue")
-            if diff.size > 1:
-                me, sd = diff.mean(), diff.std(ddof=1)
-                for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
-                    ax.axhline(y, color="k", ls=ls, lw=0.8)
-                ax.set_title(f"{name} {label}: ME {me:.2f}, LOA [{me - 1.96 * sd:.2f}, "
-                             f"{me + 1.96 * sd:.2f}] mmHg", fontsize=8)
-            ax.set_xlabel(f"mean of predicted and reference {label} (mmHg)", fontsize=8)
-            ax.set_ylabel("predicted - reference (mmHg)", fontsize=8)
-            ax.tick_params(labelsize=7)
+    gs = _groups(groups)
+    models = list(gs[0][1])
+    fig, axes = plt.subplots(len(models), 2 * len(gs), figsize=(4.6 * 2 * len(gs),
+                                                                2.5 * len(models)),
+                             squeeze=False)
+    for g, (glabel, preds, ref) in enumerate(gs):
+        for i, name in enumerate(models):
+            for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
+                ax = axes[i, 2 * g + j]
+                a, b = f(preds[name], axis=1), f(ref, axis=1)
+                diff, mean = a - b, 0.5 * (a + b)
+                ax.scatter(mean, diff, s=8 if diff.size < 500 else 3, alpha=0.6, lw=0,
+                           color="tab:blue")
+                head = f"{glabel}: {name} {label}"
+                if diff.size > 1:
+                    me, sd = diff.mean(), diff.std(ddof=1)
+                    for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
+                        ax.axhline(y, color="k", ls=ls, lw=0.8)
+                    head += f"\nME {me:.2f}, LOA [{me - 1.96 * sd:.2f}, " \
+                            f"{me + 1.96 * sd:.2f}] mmHg"
+                ax.set_title(head, fontsize=7)
+                ax.set_xlabel(f"mean of predicted and reference {label} (mmHg)", fontsize=7)
+                ax.set_ylabel("predicted - reference (mmHg)", fontsize=7)
+                ax.tick_params(labelsize=6)
+                ax.ticklabel_format(useOffset=False)
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1 / len(models) + 0.02,
+                        top=1 - 0.12 / len(models) - 0.02, wspace=0.3, hspace=0.6)
     return _save(fig, Path(path))
 
 
-def error_histogram_figure(preds: dict[str, np.ndarray], ref_bp, path, title: str = ""
-                           ) -> Path:
-    """Histograms of SBP and DBP errors (predicted - reference, mmHg), one outline per model."""
+def error_histogram_figure(groups: dict, path, title: str = "") -> Path:
+    """Histograms of SBP and DBP errors (predicted - reference, mmHg), one outline per model;
+    one row per group (see `bland_altman_figure`)."""
     plt = _plt()
-    ref = np.asarray(ref_bp, float) / MMHG
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    errs = {n: (np.asarray(p, float) / MMHG) for n, p in preds.items()}
-    for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
-        ax = axes[j]
-        e = {n: f(p, axis=1) - f(ref, axis=1) for n, p in errs.items()}
-        allv = np.concatenate([v for v in e.values()]) if e else np.zeros(1)
-        lim = max(float(np.percentile(np.abs(allv), 99)) if allv.size else 1.0, 0.1)
-        bins = np.linspace(-lim, lim, 41)
-        for n, v in e.items():
-            ax.hist(np.clip(v, -lim, lim), bins=bins, histtype="step", lw=1.4,
-                    label=f"{n} (MAE {np.abs(v).mean():.2f})" if v.size else n)
-        ax.axvline(0, color="k", lw=0.6)
-        ax.set_xlabel(f"{label} error, predicted - reference (mmHg)", fontsize=8)
-        ax.set_ylabel("beats", fontsize=8)
-        ax.legend(fontsize=7)
-        ax.tick_params(labelsize=7)
+    gs = _groups(groups)
+    fig, axes = plt.subplots(len(gs), 2, figsize=(10, 3.3 * len(gs)), squeeze=False)
+    for g, (glabel, preds, ref) in enumerate(gs):
+        for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
+            ax = axes[g, j]
+            e = {n: f(p, axis=1) - f(ref, axis=1) for n, p in preds.items()}
+            allv = np.concatenate(list(e.values()))
+            lim = max(float(np.percentile(np.abs(allv), 99)), 0.1)
+            bins = np.linspace(-lim, lim, 41)
+            for n, v in e.items():
+                ax.hist(np.clip(v, -lim, lim), bins=bins, histtype="step", lw=1.4,
+                        label=f"{n} (MAE {np.abs(v).mean():.2f})")
+            ax.axvline(0, color="k", lw=0.6)
+            ax.set_title(f"{glabel} ({ref.shape[0]} beats)", fontsize=8)
+            ax.set_xlabel(f"{label} error, predicted - reference (mmHg; clipped at the 99th "
+                          "percentile)", fontsize=7)
+            ax.set_ylabel("beats", fontsize=7)
+            ax.legend(fontsize=7)
+            ax.tick_params(labelsize=6)
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1 / len(gs) + 0.03,
+                        top=0.9 if title else 0.94, wspace=0.2, hspace=0.45)
     return _save(fig, Path(path))
 
 
@@ -313,17 +338,14 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
             metrics.update(block)
         else:
             metrics["test_subjects"] = block
+    groups = {("test split" if k == "test" else "test-exclusive subjects"):
+              (preds[k], split.bp) for k, split in splits.items() if split.n}
     figs = {}
-    for s, split in splits.items():
-        if split.n:
-            tag = "" if s == "test" else "_test_subjects"
-            what = "test split" if s == "test" else "test-exclusive subjects"
-            figs[f"bland_altman{tag}"] = str(bland_altman_figure(
-                preds[s], split.bp, out_dir / f"bland_altman{tag}.png",
-                f"Bland-Altman, {what} ({split.n} beats)"))
-            figs[f"error_histogram{tag}"] = str(error_histogram_figure(
-                preds[s], split.bp, out_dir / f"error_histogram{tag}.png",
-                f"BP errors, {what} ({split.n} beats)"))
+    if groups:
+        figs["bland_altman"] = str(bland_altman_figure(groups, out_dir / "bland_altman.png",
+                                                       "Bland-Altman"))
+        figs["error_histogram"] = str(error_histogram_figure(
+            groups, out_dir / "error_histogram.png", "SBP and DBP errors"))
     info["figures"] = figs
     info["seconds"]["total"] = time.perf_counter() - t0
     metrics["info"] = info

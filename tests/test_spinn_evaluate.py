@@ -116,7 +116,9 @@ def test_figures(tmp_path):
     preds = {"good": ref + np.random.default_rng(0).normal(0, 1.0 * MMHG, ref.shape),
              "offset": ref + 4 * MMHG}
     for f, name in ((bland_altman_figure, "ba.png"), (error_histogram_figure, "hist.png")):
-        p = f(preds, ref, tmp_path / name, "title")
+        p = f({"test": (preds, ref), "other": ({k: v[:40] for k, v in preds.items()}, ref[:40]),
+               "empty": ({"good": ref[:0], "offset": ref[:0]}, ref[:0])},
+              tmp_path / name, "title")
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
     assert sorted(x.name for x in tmp_path.iterdir()) == ["ba.png", "hist.png"]
 
@@ -180,6 +182,5 @@ def test_evaluate_with_stand_in_model(tmp_path, monkeypatch):
         np.abs(ref.max(axis=1) / MMHG - data.scales["bp_mean"] / MMHG).mean(), rel=1e-9)
     assert m["info"]["same_data"] is True
     assert len(m["info"]["test_exclusive_subjects"]) == 1
-    for f in ("bland_altman.png", "error_histogram.png", "bland_altman_test_subjects.png",
-              "error_histogram_test_subjects.png"):
+    for f in ("bland_altman.png", "error_histogram.png"):
         assert (model_dir / f).stat().st_size > 10_000
