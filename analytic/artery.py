@@ -211,10 +211,7 @@ def image_sums(kappa, sigma_skin, sigma_fat, sigma_muscle, s1, d2, gap, n_max,
     col = lambda v: np.asarray(v, float)[:, None, None]
     c = 2.0 * kappa * gap[:, None]
     t, w = _two_rules(c, n_max, settings.s_nodes, settings)
-    upper = np.where(c < settings.far_c, gauss_legendre(settings.s_nodes)[0][-1],
-                     gauss_legendre(settings.far_nodes)[0][-1])[..., None]
-    upper = t.max(axis=-1, keepdims=True) / upper
-    t, w = 0.5 * (t + upper), 0.25 * w                         # the same rule on [0, T]
+    w = 0.25 * w                  # the even integrand on [-T, T]: half of it, 2 cosh = e^+ + e^-
     u = kappa[..., None] * np.cosh(t)
     f = w * stack_reflection(u, col(sigma_skin), col(sigma_fat), col(sigma_muscle),
                              col(s1), col(d2))
@@ -338,7 +335,12 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
                        s_near, sw_near, f_nodes, f_weights, far_c, decades, ngeo):
     """Per geometry g and node kappa[g, k]: b_n = a_n / i^n (n = -n_max..n_max) and the image
     sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b; only
-    |n| <= ngeo[g] (N <= 2 ngeo[g]) are computed, the rest stay zero."""
+    |n| <= ngeo[g] (N <= 2 ngeo[g]) are computed, the rest stay zero.
+
+    The rules are symmetric Gauss-Legendre rules on [-T, T] given by their positive halves
+    (nodes, weights; an odd rule's middle node t = 0 is the last entry with its weight
+    halved).  b_n: the integrand at -t is the conjugate of the one at t times e^{-2nt}
+    (u(-t) = conj u(t)), so each pair costs one evaluation; S_N: the integrand is even."""
     n_geo, n_k = kappa.shape
     m_modes = 2 * n_max + 1
     b_out = np.zeros((n_geo, n_k, m_modes), np.complex128)
@@ -365,18 +367,23 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
             for j in range(t_nodes.size):
                 t = upper * t_nodes[j]
                 et = math.exp(t)
-                ch, sh = 0.5 * (et + 1.0 / et), 0.5 * (et - 1.0 / et)
+                ie = 1.0 / et
+                ch, sh = 0.5 * (et + ie), 0.5 * (et - ie)
                 u = complex(kp * ch * cphi, -kp * sh * sphi)
                 e1 = cmath.exp(-2.0 * u * s1[g])
                 e2 = cmath.exp(-2.0 * u * d2[g])
                 base = upper * t_weights[j] / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1)
-                val = math.exp(-c * ch - ng * t)
+                mirror = base.conjugate() if t > 0.0 else base
+                decay = -c * ch
+                vp = math.exp(decay - ng * t)         # e^{n t}, n = -ng, at +t
+                vn = math.exp(decay + ng * t)         # e^{-n t}, n = -ng, at -t
                 for m in range(off, off + 2 * ng + 1):
-                    b_out[g, k, m] += base * val
-                    val *= et
+                    b_out[g, k, m] += base * vp + mirror * vn
+                    vp *= et
+                    vn *= ie
             for m in range(off, off + 2 * ng + 1):
                 b_out[g, k, m] *= cmath.exp(complex(0.0, -(m - n_max) * phi))
-            # S_N on [0, T]: cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t}
+            # S_N = int_0^T cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t} dt (even integrand)
             cs = 2.0 * kp * gap
             s_nodes, s_weights = (s_near, sw_near) if cs < far_c else (f_nodes, f_weights)
             nn = 2 * ng
@@ -384,13 +391,13 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
             for _ in range(4):
                 upper = math.acosh(1.0 + (decades + nn * upper) / cs)
             for j in range(s_nodes.size):
-                t = 0.5 * upper * (s_nodes[j] + 1.0)
+                t = upper * s_nodes[j]
                 et = math.exp(t)
                 u = kp * 0.5 * (et + 1.0 / et)
                 es = math.exp(-2.0 * u * s1[g])
                 rfsk = (r_fs[g] + es) / (1.0 + r_fs[g] * es)
                 ef = math.exp(-2.0 * u * d2[g]) * rfsk
-                w = 0.25 * upper * s_weights[j] * (r_mf[g] + ef) / (1.0 + r_mf[g] * ef)
+                w = 0.5 * upper * s_weights[j] * (r_mf[g] + ef) / (1.0 + r_mf[g] * ef)
                 up = math.exp(-cs * u / kp)
                 dn = up
                 for q in range(nn + 1):
@@ -398,6 +405,18 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
                     up *= et
                     dn /= et
     return b_out, s_out
+
+
+def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The positive half of the n-point Gauss-Legendre rule on [-1, 1] (nodes, weights), an
+    odd rule's middle node last with half its weight (for _transforms_kernel)."""
+    x, w = gauss_legendre(n)
+    keep = x > 1e-14
+    nodes, weights = list(x[keep]), list(w[keep])
+    if n % 2:
+        nodes.append(0.0)
+        weights.append(0.5 * float(w[n // 2]))
+    return np.array(nodes), np.array(weights)
 
 
 @njit(cache=True, parallel=True)
@@ -531,9 +550,9 @@ def _transforms(keys, amax, settings):
     g1, g2 = reflection_coefficients(ss, sf, sm)
     scale = 2.0 * (np.hypot(h, d) - amax)
     kappa, wk = k_rule(scale, (e1 + e2) / scale, settings)
-    tx, tw = gauss_legendre(settings.t_nodes)
-    sx, sw = gauss_legendre(settings.s_nodes)
-    fx, fw = gauss_legendre(settings.far_nodes)
+    tx, tw = half_rule(settings.t_nodes)
+    sx, sw = half_rule(settings.s_nodes)
+    fx, fw = half_rule(settings.far_nodes)
     with _few_threads(len(keys)):
         b, sn = _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, (sm - sf) / (sm + sf),
                                    (sf - ss) / (sf + ss), settings.modes, np.asarray(tx),
@@ -653,12 +672,14 @@ class CorrectedArterySeries:
     The transforms b_n, S_N are computed once (kappa rule for the largest radius that keeps
     the artery in the muscle).  dZ = beta H(a, beta), beta = (sigma_b - sigma_m)/(sigma_b +
     sigma_m), with H (nearly constant in beta: the transverse polarisation) replaced by a
-    tensor Chebyshev interpolant on the range a series spans, degrees raised (x 1.5) until
-    the trailing coefficients fall below ``tolerance`` * |Z| (as ArterySeries).  Zero
-    contrast gives exactly the layered Z.
+    tensor Chebyshev interpolant on the range a series spans, degrees (from 6 x 6) raised
+    (x 1.5) until the trailing coefficients fall below ``tolerance`` * |Z| (as ArterySeries;
+    the default 1e-9 * |Z| is 100x below the model's own quadrature error, ~3e-5 of dZ or
+    ~1.6e-7 of |Z|, and needs a third of the evaluations of 1e-11).  Zero contrast gives
+    exactly the layered Z.
     """
 
-    def __init__(self, params: LayeredWrist | None = None, tolerance: float = 1e-11,
+    def __init__(self, params: LayeredWrist | None = None, tolerance: float = 1e-9,
                  settings: ArterySettings = DEFAULT_ARTERY):
         from .timeseries import _basis, _chebyshev_coefficients_2d, _chebyshev_points
         self._cheb = (_basis, _chebyshev_coefficients_2d, _chebyshev_points)
@@ -696,7 +717,7 @@ class CorrectedArterySeries:
             return self._cache[key]
         _, coefficients, points = self._cheb
         na = 0 if a_hi == a_lo else 6
-        nb = 0 if b_hi == b_lo else 4
+        nb = 0 if b_hi == b_lo else 6
         while True:
             xa = 0.5 * (a_hi + a_lo) + 0.5 * (a_hi - a_lo) * points(na)
             xb = 0.5 * (b_hi + b_lo) + 0.5 * (b_hi - b_lo) * points(nb)

@@ -38,9 +38,10 @@ dZ = beta H(a, beta), beta = (sigma_b - sigma_m)/(sigma_b + sigma_m), with the t
 b_n, S_N computed once per distinct wrist geometry (`analytic.artery._transforms`, k rule
 for the geometry's largest radius in the batch) and H = dZ/beta evaluated exactly
 (`analytic.artery._modal(per_contrast=True)`, all rows' nodes in one call) on a
-(7 x 5) Chebyshev grid over each row's own (radius, beta) range, interpolated to the samples
-(the `CorrectedArterySeries` idea, per row; measured against `tetrapolar_impedance(...,
-model="corrected")` on every sample: < 2e-9 ohm, against 1e-6 ohm with a 5 x 3 grid).
+(4 x 4) Chebyshev grid over each row's own (radius, beta) range, interpolated to the samples
+(the `CorrectedArterySeries` idea, per row; measured against `artery_effect` on every sample
+of 100-sample beats: about 1e-7 ohm, 1e-7 of dZ and 100x below the model's own quadrature
+error of ~3e-5 of dZ; a 7 x 5 grid gives 6e-11 ohm at twice the cost, 5 x 3 6e-7 ohm).
 Zero contrast gives exactly the layered R.
 """
 from __future__ import annotations
@@ -63,7 +64,7 @@ from .parameters import LayeredWrist
 _ALPHA_STEP = 0.01                  # Womersley-number table spacing
 _M_TABLE = 1 << 14                  # points of the M(a/b) table on [0, 1]
 _CHEB = (6, 6)                      # Chebyshev degrees in radius and in conductivity ratio
-_CHEB_CORRECTED = (6, 4)            # corrected model: degrees in radius and in contrast beta
+_CHEB_CORRECTED = (3, 3)            # corrected model: degrees in radius and in contrast beta
 ARTERY_MODELS = ("paper", "corrected")
 
 HEMO_FIELDS = tuple(f.name for f in dataclasses.fields(HemodynamicParameters))

@@ -89,7 +89,10 @@ def test_dataset_rows_equal_direct_calls_of_the_model(model):
     _, wrist, out = fwd.last
     for i in range(3):
         ref = _direct(wrist, i, out["radius"][i], out["sigma_blood"][i], model)
-        np.testing.assert_allclose(ds["resistance"].values[i], ref, rtol=1e-9, atol=0)
+        # the corrected path interpolates H = dZ / beta on a 4 x 4 Chebyshev grid per beat:
+        # about 1e-7 ohm (1e-7 of dZ, 100x below the model's own quadrature error)
+        rtol, atol = (1e-9, 0) if model == "paper" else (0, 3e-7)
+        np.testing.assert_allclose(ds["resistance"].values[i], ref, rtol=rtol, atol=atol)
     assert json.loads(ds.attrs["inputs"])["artery_model"] == model
     assert ds.attrs["artery_model"] == model
 
