@@ -420,18 +420,21 @@ def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, parallel=True)
-def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_max,
+def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, brow, n_max,
                   per_contrast, nrow):
     """dZ per row r (geometry group[r]): the cylinder factors, the real interaction system
     (1 - H diag(tau)) w = beta in balanced form, and the kappa quadrature.
     ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast);
-    ``nrow``: the orders |n| <= nrow[r] <= n_max used for row r."""
+    ``nrow``: the orders |n| <= nrow[r] <= n_max used for row r; ``brow``: the row of
+    ``iv``, ``kv`` (Bessel functions of kappa a) that row r uses (rows of one geometry and
+    radius share it)."""
     n_rows = group.size
     n_k = kappa.shape[1]
     m_modes = 2 * n_max + 1
     out = np.zeros(n_rows)
     for r in prange(n_rows):
         g = group[r]
+        br = brow[r]
         mat = np.empty((m_modes, m_modes))
         rhs = np.empty((m_modes, 2))
         beta = np.empty(m_modes, np.complex128)
@@ -449,10 +452,10 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
             x = kp * a[r]
             ex = math.exp(x)
             for n in range(nr + 1):
-                i_n, k_n = iv[r, k, n], kv[r, k, n]
+                i_n, k_n = iv[br, k, n], kv[br, k, n]
                 nm1 = 1 if n == 0 else n - 1
-                ip = 0.5 * (iv[r, k, nm1] + iv[r, k, n + 1])
-                kq = 0.5 * (kv[r, k, nm1] + kv[r, k, n + 1])
+                ip = 0.5 * (iv[br, k, nm1] + iv[br, k, n + 1])
+                kq = 0.5 * (kv[br, k, nm1] + kv[br, k, n + 1])
                 if perfect:
                     dcr[n] = sm[r] / (x * ip * k_n) * ip / i_n
                     cm1[n] = -1.0
@@ -462,13 +465,13 @@ def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, n_m
                     dcr[n] = contrast * sm[r] / (x * den) * ip / i_n
                     cm1[n] = -(sb[r] - sm[r]) * ip * k_n / den
             for m in range(mr):
-                beta[m] = iv[r, k, abs(m - nr)] * ex * b[g, k, m + off]
+                beta[m] = iv[br, k, abs(m - nr)] * ex * b[g, k, m + off]
                 rhs[m, 0] = beta[m].real
                 rhs[m, 1] = beta[m].imag
-                fm = ex * ex * iv[r, k, abs(m - nr)]
+                fm = ex * ex * iv[br, k, abs(m - nr)]
                 for q in range(mr):
                     nq = abs(q - nr)
-                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * nr)] * cm1[nq] / kv[r, k, nq]
+                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * nr)] * cm1[nq] / kv[br, k, nq]
                 mat[m, m] += 1.0
             # Gaussian elimination with partial pivoting, two right-hand sides
             for col in range(mr):
@@ -567,8 +570,12 @@ def _transforms(keys, amax, settings):
 def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
            per_contrast=False):
     """dZ for rows (radius, sigma_blood) of geometries ``group`` (indices into keys)."""
-    x = kappa[group] * radius[:, None]
-    used = wk[group] != 0
+    # Bessel functions once per distinct (geometry, radius): the Chebyshev grids of the
+    # series and dataset paths repeat each radius for every contrast
+    pairs, brow = np.unique(np.column_stack([group, radius]), axis=0, return_inverse=True)
+    ug = pairs[:, 0].astype(np.int64)
+    x = kappa[ug] * pairs[:, 1:2]
+    used = wk[ug] != 0
     iv = np.ones(x.shape + (settings.modes + 2,))
     kv = np.ones_like(iv)
     iv[used], kv[used] = scaled_bessels(settings.modes, x[used])
@@ -578,7 +585,8 @@ def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
     with _few_threads(group.size):
         return _modal_kernel(np.ascontiguousarray(group, dtype=np.int64), kappa, wk, b, sn,
                              c(radius), c(sigma_blood), c(keys[group, 2]), c(e1 + 0.5 * e2),
-                             c(0.5 * e2), c(pref[group]), iv, kv, settings.modes,
+                             c(0.5 * e2), c(pref[group]), iv, kv,
+                             np.ascontiguousarray(brow.ravel(), dtype=np.int64), settings.modes,
                              bool(per_contrast), mode_count(radius, gap, settings))
 
 
