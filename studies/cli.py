@@ -48,12 +48,24 @@ def _cmd_analytic(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from studies.demo import run_demo
+    from studies.demo import run_analytic_demo, run_demo
 
-    table, figure = run_demo(Path(args.out))
-    print(f"table: {table}")
-    print(f"figure: {figure}")
-    return 0
+    if args.analytic_only:
+        table, figure = run_analytic_demo(Path(args.out))
+        print(f"table: {table}")
+        print(f"figure: {figure}")
+        return 0
+    from studies.cli_sweeps import report_failures
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: at least 1 needed")
+    summary, paths = run_demo(Path(args.out), workers=args.workers, progress=not args.quiet)
+    code = report_failures(summary, paths["store"])
+    print(summary.line())
+    print(f"analytical model: {paths['analytic_table']}, {paths['analytic_figure']}")
+    print(f"table: {paths['table']}")
+    print(f"figure: {paths['figure']}")
+    return code
 
 
 def _cmd_validate(args) -> int:
@@ -79,9 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
     analytic.add_argument("--json", action="store_true", help="print one JSON object")
     analytic.set_defaults(run=_cmd_analytic)
 
-    demo = sub.add_parser("demo", help="small complete study (radius and blood "
-                                       "conductivity sweeps); prints where its outputs are")
+    demo = sub.add_parser("demo", help="small complete FEM study (blood conductivity sweep "
+                                       "on one preset, a few minutes) and the analytical "
+                                       "sweeps; prints where its table and figure are")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    demo.add_argument("--analytic-only", action="store_true",
+                      help="only the analytical sweeps (seconds)")
+    demo.add_argument("--workers", type=int, default=None, help="local worker processes")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(run=_cmd_demo)
     validate = sub.add_parser("validate", help="analytical model vs FEM on the slab "
                                                "(Supp. Disc. 5.3 cases, convergence, truncation)")
@@ -95,8 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
                                "sigma_blood, gap, nominal, convergence, truncation, artery")
     validate.set_defaults(run=_cmd_validate)
 
-    from studies import cli_hemodynamics, cli_phantoms, cli_sensitivity
+    from studies import cli_hemodynamics, cli_phantoms, cli_sensitivity, cli_sweeps
     cli_phantoms.add_commands(sub)
+    cli_sweeps.add_commands(sub)
     cli_sensitivity.add_commands(sub)
     cli_hemodynamics.add_commands(sub)
     from spinn import cli as cli_spinn

@@ -1,8 +1,13 @@
-"""The README's main job for now: a small, complete analytical study on the nominal wrist.
+"""The README's main job: a small, complete FEM study on one preset, plus the analytical model.
 
-It sweeps the two quantities a heartbeat modulates, artery radius (Supplementary Table 1
-range 0.62-1.82 mm) and blood conductivity (the FEM sweep range 0.3-1.1 S/m), one at a
-time around the nominal model (like Fig. 3c), and writes a table and a figure.
+`run_demo` runs the blood-conductivity sweep (7 values 0.3-1.1 S/m, 50 kHz) on the
+female-26-bmi22 preset with the smartwatch montage, at the quick mesh resolution with linear
+elements: one mesh, eight solves, a few minutes on two cores, resumable like every study
+(a rerun reuses the stored points).  It writes the study's outputs (`results.csv`,
+`results.png`, `results.nc`, `regression.csv`, `study.toml`, `store/`) and, from
+`run_analytic_demo`, the analytical model's artery radius (Supplementary Table 1 range
+0.62-1.82 mm) and blood conductivity sweeps around the nominal three-layer wrist
+(`demo.csv`, `demo.png`; a few seconds).
 """
 from __future__ import annotations
 
@@ -17,10 +22,32 @@ from .outputs import write_atomically
 
 RADII = np.linspace(0.62e-3, 1.82e-3, 25)
 SIGMAS = np.linspace(0.3, 1.1, 25)
+DEMO_PRESET = "female-26-bmi22"
+DEMO_SIGMAS = np.linspace(0.3, 1.1, 7)
 
 
-def run_demo(out_dir: Path) -> tuple[Path, Path]:
-    """Compute the sweeps, write ``demo.csv`` and ``demo.png`` in ``out_dir``."""
+def demo_study():
+    """The demo's FEM study: blood conductivity on one preset, quick mesh, P1."""
+    from .sweeps import Study
+    return Study(name="demo-blood-conductivity", sweep="blood-conductivity",
+                 phantoms=(DEMO_PRESET,), values=tuple(float(v) for v in DEMO_SIGMAS),
+                 resolution="quick", order=1)
+
+
+def run_demo(out_dir: Path, workers: int | None = None, progress: bool = True):
+    """Run the FEM demo study and the analytical sweeps into ``out_dir``: (RunSummary,
+    {"table", "figure", "analytic_table", "analytic_figure", ...: Path})."""
+    from .cli_sweeps import execute_study
+
+    out_dir = Path(out_dir)
+    table, figure = run_analytic_demo(out_dir)
+    summary, paths = execute_study(demo_study(), out_dir, workers=workers, progress=progress)
+    paths.update(analytic_table=table, analytic_figure=figure)
+    return summary, paths
+
+
+def run_analytic_demo(out_dir: Path) -> tuple[Path, Path]:
+    """Compute the analytical sweeps, write ``demo.csv`` and ``demo.png`` in ``out_dir``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -221,15 +221,17 @@ def _figure(ds: xr.Dataset, path: Path) -> None:
                 ax.plot([xn], [ds[qn].values[i]], "s", mfc="none", color=color, ms=6)
     axes[0].set(xlabel=label, ylabel="R (ohm)", title="resistance")
     axes[1].set(xlabel=label, ylabel="X (ohm)", title="reactance")
+    n = ds.sizes["phantom"]
     for q, color, text in (("dR_percent", "C3", "R"), ("dX_percent", "C0", "X")):
         m = ds[q].mean("phantom").values
-        s = ds[q].std("phantom", ddof=1).values if ds.sizes["phantom"] > 1 else 0 * m
-        axes[2].plot(x, m, "o-", ms=3, color=color, label=f"{text}: mean")
-        axes[2].fill_between(x, m - s, m + s, color=color, alpha=0.2,
-                             label=f"{text}: \u00b1 sd ({ds.sizes['phantom']} phantoms)")
+        axes[2].plot(x, m, "o-", ms=3, color=color, label=f"{text}: mean" if n > 1 else text)
+        if n > 1:
+            s = ds[q].std("phantom", ddof=1).values
+            axes[2].fill_between(x, m - s, m + s, color=color, alpha=0.2,
+                                 label=f"{text}: \u00b1 sd ({n} phantoms)")
     axes[2].axhline(0, color="0.5", lw=0.8)
     axes[2].set(xlabel=label, ylabel="change from nominal (%)",
-                title="mean \u00b1 sd across phantoms")
+                title="mean \u00b1 sd across phantoms" if n > 1 else "change from nominal")
     for ax in axes:
         if log:
             ax.set_xscale("log")

@@ -172,7 +172,12 @@ class _DaskPool:
 
     def __init__(self, scheduler: str):
         from distributed import Client
-        self.client = Client(scheduler, set_as_default=False)
+        try:
+            self.client = Client(scheduler, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"scheduler = {scheduler!r}: cannot connect ({exc}); give the "
+                             f"address of a running dask scheduler, e.g. tcp://host:8786"
+                             ) from None
 
     def submit(self, fn, *args):
         return self.client.submit(fn, *args, pure=False)
@@ -241,8 +246,11 @@ def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: s
 
     def poll():
         now = store.keys() & wanted.keys()
-        if bar is not None and len(now) != len(done_keys):
-            bar.update(len(now) - len(done_keys))
+        if bar is not None:
+            if len(now) != len(done_keys):
+                bar.update(len(now) - len(done_keys))
+            else:
+                bar.refresh()                     # elapsed time moves during long tasks
         done_keys.clear()
         done_keys.update(now)
 

@@ -45,7 +45,7 @@ def test_analytic_bad_input_one_line_exit_2(args, field):
 
 
 def test_demo_writes_table_and_figure(tmp_path):
-    res = run("demo", "--out", str(tmp_path / "demo"))
+    res = run("demo", "--analytic-only", "--out", str(tmp_path / "demo"))
     assert res.returncode == 0, res.stderr
     table, figure = tmp_path / "demo" / "demo.csv", tmp_path / "demo" / "demo.png"
     assert f"table: {table}" in res.stdout and f"figure: {figure}" in res.stdout

@@ -6,52 +6,17 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import xarray as xr
 
 from studies.report import collect_points
 from studies.runner import PointStore, RunSummary, Task, point_key, run_tasks
 
-PHANTOMS = ("female-26-bmi22", "male-37-bmi29")
-
-
-def fake_result(point: dict) -> dict:
-    """Deterministic stand-in for a FEM result: a line in the value per phantom."""
-    base = 100.0 + 7.0 * PHANTOMS.index(point["phantom"])
-    return {"R_ohm": base - 30.0 * point["value"], "X_ohm": -0.4 * base - 5.0 * point["value"],
-            "dofs": 1000 + PHANTOMS.index(point["phantom"])}
-
-
-def fake_compute(task: Task, store_root: str) -> None:
-    """Compute and store each point as soon as it is done (like sweeps.compute_task)."""
-    store = PointStore(store_root)
-    log = Path(store_root) / "computed.log"
-    for p in task.points:
-        if p.get("fail"):
-            raise RuntimeError(f"point {p['value']} refuses")
-        time.sleep(p.get("sleep", 0.0))
-        store.put(p, fake_result(p))
-        with open(log, "a") as handle:                    # one line per stored point
-            handle.write(point_key(p) + "\n")
-
-
-def make_tasks(values=(0.3, 0.5, 0.7, 0.9, 1.1), sleep=0.0, phantoms=PHANTOMS, split=1):
-    """Per phantom a nominal point and the sweep points, in ``split`` tasks."""
-    tasks = []
-    for ph in phantoms:
-        pts = [{"phantom": ph, "sweep": "blood-conductivity", "value": 0.7, "nominal": True,
-                "sleep": sleep}]
-        pts += [{"phantom": ph, "sweep": "blood-conductivity", "value": v, "nominal": False,
-                 "sleep": sleep} for v in values]
-        for i in range(split):
-            tasks.append(Task(f"{ph}/{i}", tuple(pts[i::split])))
-    return tasks
+from fake_compute import PHANTOMS, fake_compute, forgetful_compute, make_tasks
 
 
 def dataset(tasks, root):
@@ -123,20 +88,16 @@ def test_failing_task_is_recorded_and_others_go_on(tmp_path):
 
 
 def test_compute_that_forgets_points_counts_as_failed(tmp_path):
-    summary = run_tasks(make_tasks(values=(0.3,)), _noop_compute, tmp_path, workers=1,
+    summary = run_tasks(make_tasks(values=(0.3,)), forgetful_compute, tmp_path, workers=1,
                         progress=False)
     assert summary.failed == 4 and summary.computed == 0
     assert all("not in the store" in m for _, m in summary.failures)
 
 
-def _noop_compute(task, store_root):
-    return None
-
-
 RESUME_SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})
-from test_runner import fake_compute, make_tasks
+from fake_compute import fake_compute, make_tasks
 from studies.runner import run_tasks
 s = run_tasks(make_tasks(values={values!r}, sleep={sleep!r}), fake_compute, {root!r},
               workers=1, progress=False)
@@ -183,7 +144,8 @@ def test_dask_worker_killed_mid_run_gives_same_dataset(tmp_path):
     distributed = pytest.importorskip("distributed")
     import cloudpickle
 
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])   # workers need not import us
+    import fake_compute as fakes
+    cloudpickle.register_pickle_by_value(fakes)         # workers need not import it
     values, sleep = (0.3, 0.5, 0.7, 0.9, 1.1), 0.3
     tasks = make_tasks(values=values, sleep=sleep, split=2)          # 4 tasks, 12 points
     total = sum(len(t.points) for t in tasks)
