@@ -2,9 +2,13 @@
 exit 2), the outputs and the ``points:`` line with a stand-in compute, failures listed with
 a non-zero exit, and one real FEM sweep through the command line."""
 import csv
+import os
+import signal
 import subprocess
 import sys
+import time
 
+import numpy as np
 import pytest
 import xarray as xr
 
@@ -133,3 +137,68 @@ def test_demo_runs_the_fem_study(tmp_path):
     assert all(b < a for a, b in zip(R, R[1:]))           # R falls with blood conductivity
     again = subprocess.run(argv, capture_output=True, text=True)
     assert "points: 0 computed, 8 reused" in again.stdout.splitlines()
+
+
+def _busy_worker_pid(client, timeout=600):
+    """The pid of a worker that is running a task (waits for one)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        busy = [w for w, keys in client.processing().items() if keys]
+        if busy:
+            return client.run(os.getpid, workers=busy[:1])[busy[0]]
+        time.sleep(0.2)
+    raise AssertionError("no worker ever ran a task")
+
+
+def test_sweep_through_scheduler_option(tmp_path, monkeypatch, capsys):
+    """`wrist-bioz sweep ... --scheduler ADDR` runs on a dask cluster (stand-in compute)."""
+    distributed = pytest.importorskip("distributed")
+    import cloudpickle
+
+    import fake_compute as fakes
+    import studies.cli_sweeps as cli_sweeps
+    cloudpickle.register_pickle_by_value(fakes)
+    monkeypatch.setattr(cli_sweeps, "_compute_task", lambda: fakes.fake_compute)
+    argv = ["sweep", "blood-conductivity", "--phantom", PRESET, "--phantom", "male-37-bmi29",
+            "--values", "0.4", "0.8", "--quiet"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        assert main(argv + ["--scheduler", cluster.scheduler_address,
+                            "--out", str(tmp_path / "dask")]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "points: 6 computed, 0 reused"
+    assert main(argv + ["--workers", "1", "--out", str(tmp_path / "local")]) == 0
+    xr.testing.assert_identical(
+        xr.open_dataset(tmp_path / "dask" / "results.nc").load().drop_attrs(),
+        xr.open_dataset(tmp_path / "local" / "results.nc").load().drop_attrs())
+
+
+@pytest.mark.slow
+def test_real_fem_sweep_on_dask_with_a_worker_killed(tmp_path):
+    """The real command through --scheduler on a two-worker LocalCluster, one worker killed
+    mid-task: the same dataset as the local executor (each task stores its points when its
+    reduced basis is done, so the rerun task solves the same point set)."""
+    distributed = pytest.importorskip("distributed")
+    argv = [sys.executable, "-m", "studies.cli", "sweep", "blood-conductivity", "--phantom",
+            PRESET, "--phantom", "male-37-bmi29", "--quick", "--values", "0.5", "0.9",
+            "--quiet"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        proc = subprocess.Popen(argv + ["--scheduler", cluster.scheduler_address, "--out",
+                                        str(tmp_path / "dask")], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        with distributed.Client(cluster) as client:
+            pid = _busy_worker_pid(client)
+            time.sleep(20)                                  # well inside meshing
+            os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=1800)
+    assert proc.returncode == 0, err
+    assert out.strip().splitlines()[-1] == "points: 6 computed, 0 reused"
+    local = subprocess.run(argv + ["--workers", "2", "--out", str(tmp_path / "local")],
+                           capture_output=True, text=True)
+    assert local.returncode == 0, local.stderr
+    a = xr.open_dataset(tmp_path / "dask" / "results.nc").load()
+    b = xr.open_dataset(tmp_path / "local" / "results.nc").load()
+    for k in ("R_ohm", "X_ohm", "R_nominal_ohm", "X_nominal_ohm"):
+        np.testing.assert_array_equal(a[k].values, b[k].values, err_msg=k)
