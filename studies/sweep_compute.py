@@ -143,7 +143,8 @@ def admittivity_sweep(points, store) -> None:
     x, info = multi_affine_sweep([cs.const, *cs.terms.values()], theta, [cs.b],
                                  np.ones((len(points), 1)), tol=TOL,
                                  coarse_space=cs.coarse, pc_matrix=lambda i: cs.pc_matrix(theta[i]),
-                                 reuse_preconditioner=bool(spread.max() < REUSE_BELOW))
+                                 reuse_preconditioner=bool(spread.max() < REUSE_BELOW),
+                                 real_basis=True)
     cpu = (time.process_time() - c0) / len(points)
     for i, p in enumerate(points):
         store.put(p, _result(cs.impedance(x[:, i]), cs, cpu, full_solves=info["full_solves"],

@@ -375,7 +375,7 @@ def _allowed_range(sweep, anatomy, study, lo0, hi0, scale, bad=None) -> str:
 
 
 #: resolution (m) of the allowed ranges that error messages name
-RANGE_TOL = 5e-6
+RANGE_TOL = 1e-5
 #: the outer limits searched for an allowed range (SI)
 SEARCH = {"electrode-shift": (-60 * MM, 60 * MM), "artery-depth": (-20 * MM, 20 * MM),
           "artery-radius": (0.3 * MM, 4 * MM)}

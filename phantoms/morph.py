@@ -1,0 +1,178 @@
+"""Mesh morphing: a wrist phantom's mesh moved to a nearby anatomy without remeshing.
+
+For the artery radius and depth sweeps one mesh topology serves every point, so remeshing
+noise cannot masquerade as physics.  Every round structure (artery, vein, tendon, nerve)
+whose centre or radius differs between the two anatomies is mapped by a similarity: its
+nodes go to c_new + (p - c_old) r_new / r_old in the cross-section (a scaling about the
+centre for a new radius, a translation for a new depth; the venae comitantes translate
+with their artery).  The displacement is extended into the muscle by a harmonic (Laplace)
+extension on the tetrahedra, stiffened by 1/volume so that small elements move rigidly,
+with every other interface and the skin fixed; nodes on the cut ends slide in their plane.
+Then the elements are checked: an inverted one, or a quality below ``min_quality``, raises
+`MorphError` (the change is too large for this mesh: remesh, or morph from a closer mesh).
+
+The morphed equal-area polygon keeps its side count, so its area is exactly pi r^2 of the
+new radius, as the remeshed one's; the morphed phantom carries the new anatomy and its CAD
+volumes.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from .anatomy import MM, WristAnatomy
+
+#: default smallest allowed element quality (normalised radius ratio) after a morph
+MIN_QUALITY = 0.02
+
+
+class MorphError(ValueError):
+    """The morph inverts elements or degrades them below the allowed quality."""
+
+
+def _changed_rounds(old: WristAnatomy, new: WristAnatomy) -> dict:
+    """{structure: (region, old Round, new Round)} of the round structures that move or
+    change radius; ValueError for any other change."""
+    same = lambda a, b: dataclasses.replace(a, arteries=(), meta={}) == \
+        dataclasses.replace(b, arteries=(), meta={})
+    if not same(old, new) or [a.name for a in old.arteries] != [a.name for a in new.arteries]:
+        raise ValueError("morph: only arteries (depth, radius, lateral position) may differ "
+                         "between the mesh's anatomy and the new one; remesh for other "
+                         "changes")
+    r_old, r_new = old.rounds(), new.rounds()
+    if set(r_old) != set(r_new):
+        raise ValueError(f"morph: the structures differ ({sorted(set(r_old) ^ set(r_new))}); "
+                         f"a vein that appears or vanishes needs a new mesh")
+    out = {}
+    for name, (region, a) in r_old.items():
+        b = r_new[name][1]
+        if (a.y, a.z, a.radius) != (b.y, b.z, b.radius):
+            out[name] = (region, a, b)
+    return out
+
+
+def _inside(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    from matplotlib.path import Path
+    return Path(poly).contains_points(pts)
+
+
+def _polygon_area(poly: np.ndarray) -> float:
+    y, z = poly[:, 0], poly[:, 1]
+    return 0.5 * abs(np.sum(y * np.roll(z, -1) - np.roll(y, -1) * z))
+
+
+def _signed_volumes(p, t) -> np.ndarray:
+    a, b, c, d = (p[:, t[i]] for i in range(4))
+    return np.einsum("ij,ij->j", np.cross(b - a, c - a, axis=0), d - a) / 6
+
+
+def _harmonic_extension(mesh, elements, fixed_values: np.ndarray, free: np.ndarray):
+    """Values on ``free`` nodes minimising the 1/volume-weighted Dirichlet energy of the
+    ``elements`` with the others at ``fixed_values`` (n_nodes, k)."""
+    from skfem import Basis, BilinearForm, ElementTetP1, asm
+    from skfem.helpers import dot, grad
+
+    from fem.solve import solve
+
+    @BilinearForm
+    def laplace(u, v, w):
+        return w.k * dot(grad(u), grad(v))
+    basis = Basis(mesh, ElementTetP1(), elements=elements)
+    vol = np.abs(_signed_volumes(mesh.p, mesh.t[:, elements]))
+    weight = np.repeat((vol.mean() / vol)[:, None], basis.X.shape[1], axis=1)
+    k = asm(laplace, basis, k=weight).tocsr()
+    fixed = np.setdiff1d(np.arange(mesh.nvertices), free)
+    k_ff = k[free][:, free]
+    rhs = -(k[free][:, fixed] @ fixed_values[fixed])
+    out = fixed_values.copy()
+    if free.size and np.any(rhs):
+        x, _ = solve(k_ff.tocsr(), rhs, tol=1e-10, method="amg")
+        out[free] = x
+    return out
+
+
+#: scikit-fem's lazily built topology of a mesh (facets, edges and their maps): the same
+#: for a morphed mesh, whose connectivity does not change (rebuilding it costs seconds)
+_TOPOLOGY = ("_facets", "_t2f", "_f2t", "_edges", "_t2e", "_f2e")
+
+
+def _moved_mesh(mesh, p):
+    """``mesh`` with vertices ``p``, its topology shared (not recomputed)."""
+    moved = type(mesh)(p, mesh.t)
+    for name in _TOPOLOGY:
+        if name in vars(mesh):
+            setattr(moved, name, vars(mesh)[name])
+    return moved
+
+
+def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALITY):
+    """A copy of ``phantom`` (a `phantoms.wrist.WristPhantom`) with its mesh moved to
+    ``anatomy`` (which may differ in its arteries only; validated by its constructor) and
+    that anatomy and its CAD volumes; the montage stays.  `MorphError` when an element
+    inverts or its quality falls below ``min_quality``."""
+    from fem.mesh import TissueMesh
+
+    from .wrist import WristPhantom, tet_quality
+    t0 = time.perf_counter()
+    changed = _changed_rounds(phantom.anatomy, anatomy)
+    tm = phantom.tmesh
+    mesh = tm.mesh
+    p = mesh.p
+    if not changed:
+        return dataclasses.replace(phantom, anatomy=anatomy, info={**phantom.info,
+                                                                   "morph": {"moved": []}})
+    names = list(tm.tissue_names)
+    centroid = p[1:, mesh.t].mean(axis=1).T               # (n_tets, 2) in (y, z)
+    disp = np.zeros((mesh.nvertices, 2))
+    prescribed = np.zeros(mesh.nvertices, bool)
+    old_polys = phantom.anatomy.polygons()
+    for name, (region, a, b) in changed.items():
+        if region not in names:
+            raise ValueError(f"morph: region {region!r} of {name} is not in the mesh")
+        elems = np.flatnonzero(tm.tissue == names.index(region))
+        elems = elems[_inside(old_polys[name], centroid[elems])]
+        if elems.size == 0:
+            raise ValueError(f"morph: no elements of {name} found in region {region!r}")
+        nodes = np.unique(mesh.t[:, elems])
+        yz = p[1:, nodes].T
+        scale = b.radius / a.radius
+        disp[nodes] = np.array([b.y, b.z]) + (yz - [a.y, a.z]) * scale - yz
+        prescribed[nodes] = True
+    if "muscle" not in names:
+        raise ValueError("morph: the mesh has no muscle region to absorb the displacement")
+    muscle = np.flatnonzero(tm.tissue == names.index("muscle"))
+    only_muscle = np.ones(mesh.nvertices, bool)
+    only_muscle[mesh.t[:, tm.tissue != names.index("muscle")].ravel()] = False
+    free = np.flatnonzero(only_muscle & ~prescribed)
+    disp = _harmonic_extension(mesh, muscle, disp, free)
+    new_p = p.copy()
+    new_p[1:] += disp.T
+    v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
+    inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
+    quality = tet_quality(new_p, mesh.t)
+    q_min = float(quality.min())
+    moved = sorted(changed)
+    if inverted or q_min < min_quality:
+        raise MorphError(f"morph of {', '.join(moved)} is too large for this mesh: "
+                         f"{inverted} inverted elements, min quality {q_min:.3g} (allowed "
+                         f">= {min_quality:g}; the mesh had {float(tet_quality(p, mesh.t).min()):.3g}); "
+                         f"mesh the new anatomy instead, or morph from a closer one")
+    new_mesh = _moved_mesh(mesh, new_p)
+    tmesh = TissueMesh(new_mesh, tm.tissue_names, tm.tissue, dict(tm.electrodes), tm.outer,
+                       dict(tm.patches))
+    cad = dict(phantom.cad_volumes)
+    polys = anatomy.polygons()
+    for name, (region, a, b) in changed.items():
+        delta = (_polygon_area(polys[name]) - _polygon_area(old_polys[name])) * anatomy.length
+        cad[region] = cad.get(region, 0.0) + delta
+        cad["muscle"] = cad["muscle"] - delta
+    info = {**phantom.info, "min_quality": q_min,
+            "morph": {"moved": moved, "max_displacement_mm": float(
+                np.abs(disp).max() / MM), "inverted": inverted,
+                "seconds": round(time.perf_counter() - t0, 2),
+                "from_mesh": phantom.info.get("mesh_hash")}}
+    return WristPhantom(tmesh, anatomy, phantom.montage, dict(phantom.region_tissue), cad,
+                        dict(phantom.cad_areas), info)

@@ -1,0 +1,89 @@
+"""Mesh morphing (phantoms/morph.py) on the tiny wrist: identity, exact volumes and
+displacements, quality guard, and the morphed impedance against a freshly meshed phantom."""
+import numpy as np
+import pytest
+
+from fem.mesh import tet_volumes
+from phantoms.anatomy import MM
+from phantoms.morph import MorphError, morph_phantom
+from studies.sweeps import with_radial_artery
+from wrist_tiny import RESOLUTION, tiny_phantom
+
+
+@pytest.fixture(scope="module")
+def phantom(tmp_path_factory):
+    return tiny_phantom(tmp_path_factory.mktemp("tiny"))
+
+
+def _centroid_z(ph, region, inside=None):
+    tm = ph.tmesh
+    el = tm.tissue == tm.tissue_names.index(region)
+    if inside is not None:
+        el &= inside
+    vol = tet_volumes(tm.mesh)[el]
+    return float((tm.mesh.p[2][tm.mesh.t[:, el]].mean(axis=0) * vol).sum() / vol.sum())
+
+
+def test_identity_morph_changes_nothing(phantom):
+    same = morph_phantom(phantom, phantom.anatomy)
+    assert np.array_equal(same.tmesh.mesh.p, phantom.tmesh.mesh.p)
+    assert same.mesh_volumes() == phantom.mesh_volumes()
+
+
+@pytest.mark.parametrize("radius_mm", [0.8, 1.6])
+def test_radius_morph_volumes(phantom, radius_mm):
+    r = radius_mm * MM
+    before = phantom.mesh_volumes()
+    m = morph_phantom(phantom, with_radial_artery(phantom.anatomy, radius=r))
+    after = m.mesh_volumes()
+    length = phantom.anatomy.length
+    # the equal-area polygon meshes exactly: pi r^2 L to round-off, as its CAD volume
+    assert after["radial_artery"] == pytest.approx(np.pi * r ** 2 * length, rel=1e-12)
+    assert m.cad_volumes["radial_artery"] == pytest.approx(np.pi * r ** 2 * length, rel=1e-12)
+    # the veins move out with the wall, rigidly; skin and fat do not move
+    for region in ("vein", "skin", "fat"):
+        assert after[region] == pytest.approx(before[region], rel=1e-12)
+    grown = after["radial_artery"] - before["radial_artery"]
+    assert after["muscle"] - before["muscle"] == pytest.approx(-grown, rel=1e-9)
+    assert m.anatomy.artery("radial_artery").radius == r
+    assert m.info["morph"]["inverted"] == 0 and m.info["min_quality"] > 0.02
+
+
+def test_depth_morph_moves_artery_and_veins_by_the_change(phantom):
+    a = phantom.anatomy
+    change = 1.0 * MM
+    m = morph_phantom(phantom, with_radial_artery(a, depth=a.artery("radial_artery").depth
+                                                  + change))
+    # deeper = lower z (the artery's centre is depth below the skin above it)
+    dz = _centroid_z(m, "radial_artery") - _centroid_z(phantom, "radial_artery")
+    assert dz == pytest.approx(-change, abs=1e-12)
+    dz = _centroid_z(m, "vein") - _centroid_z(phantom, "vein")
+    assert dz == pytest.approx(-change, abs=1e-12)
+    assert m.mesh_volumes()["radial_artery"] == pytest.approx(
+        phantom.mesh_volumes()["radial_artery"], rel=1e-12)
+
+
+def test_morph_guards(phantom):
+    a = phantom.anatomy
+    with pytest.raises(MorphError, match="too large for this mesh"):
+        morph_phantom(phantom, with_radial_artery(a, radius=1.6 * MM), min_quality=0.9)
+    import dataclasses
+    with pytest.raises(ValueError, match="only arteries"):
+        morph_phantom(phantom, dataclasses.replace(a, fat_thickness=1.2 * MM))
+
+
+@pytest.mark.slow
+def test_morphed_impedance_matches_fresh_mesh(phantom):
+    """Morphed vs freshly meshed phantom of the same anatomy: the same Z within the
+    discretisation difference of two quick meshes (measured: see the report)."""
+    from phantoms import montage
+    from phantoms.wrist import build_wrist
+    from studies.phantom_impedance import phantom_impedances
+    z0 = phantom_impedances(phantom, 50e3, ["a"], order=1)["a"]
+    a2 = with_radial_artery(phantom.anatomy, radius=1.6 * MM)
+    zm = phantom_impedances(morph_phantom(phantom, a2), 50e3, ["a"], order=1)["a"]
+    fresh = build_wrist(a2, montage.montage("smartwatch", a2), RESOLUTION)
+    zf = phantom_impedances(fresh, 50e3, ["a"], order=1)["a"]
+    assert abs(zm - zf) / abs(zf) < 0.01
+    # the artery's effect itself: same sign, same size within 30 %
+    assert abs((zm - z0) - (zf - z0)) < 0.3 * abs(zf - z0) + 0.005 * abs(z0)

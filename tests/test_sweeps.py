@@ -1,0 +1,230 @@
+"""Study definitions (studies/sweeps.py) and their FEM computation (studies/sweep_compute.py):
+study files, validation before any meshing, the multi-term reduced basis against full solves,
+the blood-conductivity path against individual solves, the store, and a smooth radius sweep."""
+import time
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from phantoms.anatomy import MM
+from studies import sweeps
+from studies.sweeps import Study, check_study, load_study, plan, save_study, study_for_sweep
+from wrist_tiny import RESOLUTION, tiny_phantom, write_tiny
+
+
+# ------------------------------------------------------------------ definitions and files
+
+def test_paper_studies_carry_the_papers_values():
+    f = load_study("paper-frequency")
+    assert f.values == pytest.approx(tuple(np.logspace(3, 6, 25)), rel=1e-12)
+    b = load_study("paper-blood-conductivity")
+    assert b.values == pytest.approx(tuple(np.linspace(0.3, 1.1, 25)), rel=1e-12)
+    s = load_study("paper-electrode-shift")
+    assert np.allclose(s.values, sweeps.default_values("electrode-shift"), atol=1e-15)
+    # the presets cannot take the paper's radii and upward moves: their files say what
+    assert len(load_study("paper-artery-radius").values) == 17
+    assert len(sweeps.default_values("artery-radius")) == 17
+    assert max(load_study("paper-artery-depth").values) == pytest.approx(2 * MM)
+    for name in sweeps.paper_studies():
+        st = load_study(name)
+        assert st.phantoms == sweeps.presets.names() and st.order == 1
+        assert st.sweep == name.removeprefix("paper-")
+
+
+def test_study_toml_round_trip(tmp_path):
+    for sweep in sweeps.SWEEP_NAMES:
+        st = study_for_sweep(sweep, phantoms=["female-26-bmi22"], quick=True, config="b",
+                             resolution="2.5,2.2", order=2)
+        save_study(st, tmp_path / f"{sweep}.toml")
+        back = load_study(tmp_path / f"{sweep}.toml")
+        assert back == st
+    assert study_for_sweep("blood-conductivity", quick=True).values == (0.3, 0.7, 1.1)
+    path = tmp_path / "table.toml"
+    path.write_text('[study]\nsweep = "frequency"\nphantoms = ["male-84-bmi20"]\n'
+                    'values_hz = {start = 1e3, stop = 1e5, num = 3, spacing = "log"}\n')
+    st = load_study(path)
+    assert st.name == "table" and st.values == pytest.approx((1e3, 1e4, 1e5))
+    assert st.resolution == "default" and st.frequency == 50e3
+
+
+def _study_file(tmp_path, body):
+    path = tmp_path / "bad.toml"
+    path.write_text("[study]\n" + body)
+    return path
+
+
+BAD = [
+    ('sweep = "artery-length"\nvalues_mm = [1]\n', r"sweep = 'artery-length': unknown"),
+    ('sweep = "artery-radius"\nphantoms = ["nobody"]\nvalues_mm = [1.0]\n',
+     r"phantom 'nobody': preset = 'nobody': unknown"),
+    ('sweep = "artery-radius"\nphantoms = ["female-26-bmi22"]\nvalues_mm = [1.0, 3.0]\n',
+     r"phantom 'female-26-bmi22', value #1 = 3 mm: radial_artery is not inside the muscle.*"
+     r"allowed range for this phantom: 0.3 to 1.2\d* mm"),
+    ('sweep = "artery-depth"\nphantoms = ["male-84-bmi20"]\nvalues_mm = [-2, 0, 2]\n',
+     r"value #0 = -2 mm: .*allowed range for this phantom: -0.3\d* to 2.5\d* mm"),
+    ('sweep = "electrode-shift"\nphantoms = ["female-26-bmi22"]\nvalues_mm = [0, 25]\n',
+     r"value #1 = 25 mm: montage 'smartwatch': electrode .* allowed range for this phantom"),
+    ('sweep = "blood-conductivity"\nvalues_s_per_m = [0.5, -1]\n',
+     r"value #1 = -1 S/m: .*allowed range for this phantom: > 0 S/m"),
+    ('sweep = "frequency"\nvalues_hz = [1e3, 1e12]\n', r"value #1 = 1e\+12 Hz: frequency"),
+    ('sweep = "frequency"\nmontage = "bracelet"\nvalues_hz = [1e3]\n', r"montage = 'bracelet'"),
+    ('sweep = "frequency"\nconfig = "z"\nvalues_hz = [1e3]\n', r"config = 'z': montage"),
+    ('sweep = "frequency"\nvalues_mm = [1]\n', r"values_mm does not fit sweep 'frequency'"),
+    ('sweep = "frequency"\nresolution = "rough"\nvalues_hz = [1e3]\n', r"resolution = 'rough'"),
+    ('sweep = "frequency"\norder = 3\nvalues_hz = [1e3]\n', r"order = 3"),
+    ('sweep = "frequency"\nvalues_hz = [1e3]\nsigma = 2\n', r"unknown field\(s\) \['sigma'\]"),
+]
+
+
+@pytest.mark.parametrize("body, message", BAD)
+def test_bad_study_files_fail_before_any_point(tmp_path, monkeypatch, body, message):
+    def no_meshing(*args, **kwargs):
+        raise AssertionError("a bad study must fail before meshing")
+    monkeypatch.setattr("phantoms.wrist.build_wrist", no_meshing)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=message):
+        check_study(load_study(_study_file(tmp_path, body)))
+    assert time.perf_counter() - t0 < 30      # validation only: meshing one preset takes 75 s
+
+
+def test_plan_groups_points_by_mesh():
+    st = study_for_sweep("blood-conductivity", phantoms=["female-26-bmi22", "male-84-bmi20"],
+                         quick=True)
+    tasks = plan(st)
+    assert len(tasks) == 2 and all(len(t.points) == 4 for t in tasks)
+    nominal = tasks[0].points[0]
+    assert nominal["nominal"] and nominal["value"] == pytest.approx(0.7, abs=0.05)
+    assert set(nominal) == {"phantom", "sweep", "value", "nominal", "montage", "config",
+                            "frequency", "resolution", "order"}
+    shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
+    assert len(shift) == 4 and all(len(t.points) == 1 for t in shift)
+    assert len({t.key for t in shift}) == 4
+
+
+# ------------------------------------------------------------------ reduced bases
+
+def _box_system():
+    """A closed box of four tissues with four patch electrodes on top."""
+    from skfem import MeshTet
+
+    from fem.assemble import TissueOperators
+    from fem.electrodes import ElectrodeSystem
+    from fem.mesh import TissueMesh
+    m = MeshTet.init_tensor(np.linspace(0, 0.04, 11), np.linspace(0, 0.04, 11),
+                            np.linspace(0, 0.02, 7))
+    c = m.p[:, m.t].mean(axis=1)
+    tissue = np.where(c[2] > 0.017, 0, np.where(c[2] > 0.013, 1, 2))
+    tissue[(np.abs(c[0] - 0.02) < 0.006) & (np.abs(c[2] - 0.008) < 0.004)] = 3
+    tm = TissueMesh(m, ("skin", "fat", "muscle", "blood"), tissue)
+    top = tm.boundary_facets_where(lambda x: x[2] > 0.02 - 1e-9)
+    xc = m.p[:, m.facets[:, top]].mean(axis=1)
+    for k, x0 in enumerate((0.0, 0.012, 0.024, 0.036)):     # one cell wide, two apart
+        tm.patches[f"E{k + 1}"] = top[(xc[0] > x0) & (xc[0] < x0 + 0.004)
+                                      & (np.abs(xc[1] - 0.02) < 0.004)]
+    tm.__post_init__()
+    ops = TissueOperators(tm, order=1)
+    return ElectrodeSystem(ops)
+
+
+def test_multi_term_reduced_basis_matches_full_solves():
+    from fem.solve import solve
+    from fem.sweep import electrode_terms, multi_affine_sweep
+    from phantoms.tissues import admittivity
+    system = _box_system()
+    groups = {t: [t] for t in ("skin", "fat", "muscle", "blood")}
+    const, terms, pin = electrode_terms(system, groups, 2)
+    freqs = np.logspace(3, 6, 13)
+    theta = np.array([[1.0] + [admittivity(t, f) for t in groups] for f in freqs])
+    b = np.zeros(system.size)
+    b[system.unknown_of["E1"]], b[system.unknown_of["E4"]] = 1.0, -1.0
+    # the split reproduces the electrode system's grounded matrix
+    gamma = dict(zip(groups, theta[5, 1:]))
+    ref_a, _ = system._ground(system.matrix(gamma, 2), b.copy(), [{"E1": 1.0, "E4": -1.0}])
+    split = const + sum(g * t for g, t in zip(theta[5, 1:], terms.values()))
+    assert abs(split - ref_a).max() <= 1e-12 * abs(ref_a).max()
+    x, info = multi_affine_sweep([const, *terms.values()], theta, [b], np.ones((13, 1)),
+                                 tol=1e-10, method="direct", real_basis=True)
+    assert info["full_solves"] <= 11         # 13 without the real basis (measured)
+    for i, f in enumerate(freqs):
+        a = (const + sum(g * t for g, t in zip(theta[i, 1:], terms.values()))).tocsr()
+        ref, _ = solve(a, b, method="direct")
+        assert np.linalg.norm(x[:, i] - ref) / np.linalg.norm(ref) < 1e-8
+    for i in (0, 6, 12):
+        # and the transfer impedance equals ElectrodeSystem's own
+        z = system.transfer_impedances(dict(zip(groups, theta[i, 1:])),
+                                       [("E1", "E4", "E2", "E3")], method="direct")[0]
+        u = system.unknown_of
+        assert abs(x[u["E2"], i] - x[u["E3"], i] - z) < 1e-8 * abs(z)
+
+
+def test_multi_term_sweep_input_errors():
+    from fem.sweep import multi_affine_sweep
+    a = sp.eye(3).tocsr()
+    with pytest.raises(ValueError, match="one row per point"):
+        multi_affine_sweep([a], np.ones((2, 2)), [np.ones(3)], np.ones((2, 1)))
+
+
+# ------------------------------------------------------------------ compute_task and store
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("tiny")
+    return write_tiny(folder), tiny_phantom(folder)
+
+
+def test_blood_conductivity_task_matches_individual_solves(tiny, tmp_path):
+    from studies.phantom_impedance import phantom_impedances
+    from studies.runner import PointStore, point_key, run_stored_task
+    from studies.sweep_compute import compute_task
+    from threadpoolctl import threadpool_limits
+    preset, phantom = tiny
+    st = Study("tiny-blood", "blood-conductivity", (preset,), (1.0,), resolution=RESOLUTION)
+    check_study(st)
+    (task,) = plan(st)
+    assert run_stored_task(compute_task, task, str(tmp_path)) == 2
+    store = PointStore(tmp_path)
+    results = [store.get(point_key(p))["result"] for p in task.points]
+    assert all(r is not None for r in results)
+    for p, r in zip(task.points, results):
+        with threadpool_limits(1):
+            z = phantom_impedances(phantom, 50e3, ["a"], overrides={"blood": p["value"]},
+                                   order=1)["a"]
+        assert abs(complex(r["R_ohm"], r["X_ohm"]) - z) < 1e-7 * abs(z)
+        assert r["dofs"] == phantom.tmesh.mesh.p.shape[1] and r["tets"] > 0
+    # more blood conductivity (1.0 S/m against Gabriel's 0.70), lower resistance
+    assert results[1]["R_ohm"] < results[0]["R_ohm"]
+    # a second run finds every point stored and computes nothing
+    assert run_stored_task(compute_task, task, str(tmp_path)) == 0
+
+
+@pytest.mark.slow
+def test_radius_sweep_smooth_with_morphing_and_remeshing_compared(tiny, tmp_path):
+    """Morphed radius sweep: residual from a quadratic fit < 10 % of the step-to-step
+    change; the same sweep remeshed per point for comparison (numbers in the report)."""
+    from studies.phantom_impedance import phantom_impedances
+    from studies.runner import PointStore, point_key
+    from studies.sweep_compute import build_phantom, compute_task
+    preset, phantom = tiny
+    radii = tuple(np.linspace(0.8, 1.6, 5) * MM)
+    st = Study("tiny-radius", "artery-radius", (preset,), radii, resolution=RESOLUTION)
+    check_study(st)
+    (task,) = plan(st)
+    compute_task(task, str(tmp_path))
+    store = PointStore(tmp_path)
+    r_morph = np.array([store.get(point_key(p))["result"]["R_ohm"] for p in task.points[1:]])
+    r_mesh = []
+    for p in task.points[1:]:
+        a = sweeps.point_anatomy(p, phantom.anatomy)
+        ph = build_phantom(a, sweeps.point_montage(p, a), sweeps.mesh_resolution(RESOLUTION))
+        r_mesh.append(phantom_impedances(ph, 50e3, ["a"], order=1)["a"].real)
+    r_mesh = np.array(r_mesh)
+    x = np.array(radii) / MM
+    for name, r in (("morph", r_morph), ("remesh", r_mesh)):
+        fit = np.polyval(np.polyfit(x, r, 2), x)
+        ratio = np.abs(r - fit).max() / np.abs(np.diff(r)).mean()
+        print(f"{name}: R = {np.round(r, 4).tolist()} ohm, max residual / mean step = "
+              f"{ratio:.3g}")
+        if name == "morph":
+            assert ratio < 0.1
+            assert np.all(np.diff(r) < 0)
