@@ -9,15 +9,20 @@ input 3 + M + |y| (r, z, t, the encoding and y), output (p, u_z, u_r).
 
 Sizes the paper leaves open (our choices, options of `SPINN`): convolution channels
 (16, 32, 32), kernel 5, stride 2, padding 2 (each halves the length); encoder/decoder linear
-width 128; AF width 128.
+width 128; AF width 128.  Option ``time_features = K`` (default 0, the paper's plain t)
+feeds t to the sPINN as sin(k t), cos(k t), k = 1..K instead: exactly periodic fields over
+the beat and less spectral bias against the sharp systolic peak (a standard PINN input
+embedding; r, z and the tag are unchanged).
 
 The *tag* that conditions the sPINN is [R^E, y] (M + k values): `encode` returns it; the
 decoder and AF read its first M entries.  The sPINN works in the non-dimensional variables of
 Supp. Disc. 7.4 (`spinn.physics.Scales`): r, z in units of a_bar, t = 2 pi t / T in
 [0, 2 pi], velocities in U, pressure (p - p_ref) / P.  Inside `fields` the inputs are mapped
 to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers set from the
-training data by `spinn.train`) so the network itself works with O(1) numbers; `fields`
-returns the non-dimensional p, u_z, u_r.
+training data by `spinn.train`) so the network itself works with O(1) numbers; the tag is
+standardised by fixed buffers (``code_shift``, ``code_scale``: the training beats' tags at the
+start of phase 2) before it enters the sPINN.  `fields` returns the non-dimensional p, u_z,
+u_r.
 """
 from __future__ import annotations
 
@@ -116,9 +121,13 @@ class SPINN(nn.Module):
         af_width = int(options.pop("af_width", 128))
         z_length = float(options.pop("z_length", 0.1 * 4.35e-2 / 1.22e-3))
         seed = options.pop("seed", 0)
+        time_features = int(options.pop("time_features", 0))
         if options:
             raise ValueError(f"unknown SPINN option(s) {sorted(options)}; allowed: channels, "
-                             "kernel, width, af_width, z_length, seed")
+                             "kernel, width, af_width, z_length, seed, time_features")
+        if time_features < 0:
+            raise ValueError(f"time_features = {time_features} is outside the allowed range "
+                             ">= 0")
         if not (len(channels) >= 1 and min(channels) >= 1 and kernel >= 1 and kernel % 2 == 1):
             raise ValueError(f"channels = {channels}, kernel = {kernel}; allowed: positive "
                              "channels, odd kernel")
@@ -126,21 +135,26 @@ class SPINN(nn.Module):
             raise ValueError(f"z_length = {z_length} is outside the allowed range (0, inf)")
         self.options = {"channels": list(channels), "kernel": kernel, "width": width,
                         "af_width": af_width, "z_length": z_length, "seed": seed,
+                        "time_features": time_features,
                         "hidden": hidden, "layers": layers}
         self.n_samples, self.n_aug, self.encoding = n_samples, n_aug, encoding
         self.z_length = z_length
         self.code_size = encoding + n_aug
+        self.time_features = time_features
+        n_time = 2 * time_features if time_features else 1
         gen_state = torch.random.get_rng_state()
         torch.manual_seed(int(seed))
         self.encoder = Encoder(n_samples, n_aug, encoding, channels, kernel, width)
         self.decoder = Decoder(self.encoder, encoding, channels, kernel, width)
         self.af = _mlp([encoding, af_width, af_width, af_width, n_samples], nn.ReLU)
-        self.pinn = _mlp([3 + self.code_size] + [hidden] * layers + [3], nn.Tanh)
+        self.pinn = _mlp([2 + n_time + self.code_size] + [hidden] * layers + [3], nn.Tanh)
         torch.random.set_rng_state(gen_state)
         # fixed affine maps (set by spinn.train from the data; saved in the state dict)
         self.register_buffer("out_shift", torch.zeros(3))      # non-dimensional p, u_z, u_r
         self.register_buffer("out_scale", torch.ones(3))
         self.register_buffer("bp_affine", torch.tensor([0.0, 1.0]))  # p_nd -> normalised BP
+        self.register_buffer("code_shift", torch.zeros(self.code_size))  # tag standardisation
+        self.register_buffer("code_scale", torch.ones(self.code_size))
 
     # -- signal encoder component --------------------------------------------------------
     def encode(self, resistance, aug):
@@ -173,7 +187,14 @@ class SPINN(nn.Module):
     # -- sPINN component -----------------------------------------------------------------
     def fields(self, r, z, t, code):
         """Non-dimensional (r, z, t) (N,) each and tags (N, M+k) -> p, u_z, u_r (N,) each."""
-        x = torch.stack([2 * r - 1, 2 * z / self.z_length - 1, t / math.pi - 1], dim=1)
+        if self.time_features:
+            k = torch.arange(1, self.time_features + 1, dtype=t.dtype, device=t.device)
+            kt = t[:, None] * k[None, :]
+            x = torch.cat([torch.stack([2 * r - 1, 2 * z / self.z_length - 1], dim=1),
+                           torch.sin(kt), torch.cos(kt)], dim=1)
+        else:
+            x = torch.stack([2 * r - 1, 2 * z / self.z_length - 1, t / math.pi - 1], dim=1)
+        code = (code - self.code_shift) / self.code_scale
         o = self.pinn(torch.cat([x, code], dim=1)) * self.out_scale + self.out_shift
         return o[:, 0], o[:, 1], o[:, 2]
 

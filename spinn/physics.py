@@ -257,19 +257,28 @@ def sample_collocation(n_beats: int, counts: dict, grid: Grid, t_sys, t_dia,
 # -- adaptive weights ---------------------------------------------------------------------
 
 class AdaptiveWeights:
-    """Learning-rate annealing of Wang, Teng & Perdikaris (SIAM J. Sci. Comput. 2021,
-    Algorithm 1): every ``every`` steps, lambda_hat_i = max|grad L_pde| / mean|grad L_i|
-    over the trainable parameters, lambda_i <- (1 - alpha) lambda_i + alpha lambda_hat_i
-    (their alpha = 0.9), clipped to [``min_weight``, ``max_weight``]."""
+    """Adaptive loss weights by gradient statistics, every ``every`` steps:
+
+    * ``mode="max"``: learning-rate annealing of Wang, Teng & Perdikaris (SIAM J. Sci.
+      Comput. 2021, Algorithm 1), lambda_hat_i = max|grad L_pde| / mean|grad L_i|;
+    * ``mode="norm"`` (default): the gradient-norm form of the same authors' later guide
+      (Wang et al., arXiv:2308.08468, 2023), lambda_hat_i = ||grad L_pde|| / ||grad L_i||,
+      so every weighted term pulls with the residual's gradient norm (the max/mean ratio of
+      the first form grows with the number of parameters and saturated our weights);
+
+    then lambda_i <- (1 - alpha) lambda_i + alpha lambda_hat_i (alpha = 0.9 in both papers),
+    clipped to [``min_weight``, ``max_weight``]; gradients over the trainable parameters."""
 
     def __init__(self, names=("ic", "bc", "data", "stitch"), alpha: float = 0.9,
-                 every: int = 10, min_weight: float = 1e-3, max_weight: float = 1e5,
-                 enabled: bool = True):
+                 every: int = 10, min_weight: float = 1e-3, max_weight: float = 1e8,
+                 enabled: bool = True, mode: str = "norm"):
         if not 0 < alpha <= 1:
             raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
         if isinstance(every, bool) or not isinstance(every, int) or every < 1:
             raise ValueError(f"every = {every!r} is outside the allowed range: integer >= 1")
-        self.names, self.alpha, self.every = tuple(names), float(alpha), every
+        if mode not in ("max", "norm"):
+            raise ValueError(f"mode = {mode!r} is not one of 'max', 'norm'")
+        self.names, self.alpha, self.every, self.mode = tuple(names), float(alpha), every, mode
         self.min_weight, self.max_weight, self.enabled = min_weight, max_weight, enabled
         self.weights = {n: 1.0 for n in self.names}
         self.step = 0
@@ -284,12 +293,14 @@ class AdaptiveWeights:
         def grads(loss):
             g = torch.autograd.grad(loss, params, retain_graph=True, allow_unused=True)
             return torch.cat([x.abs().flatten() for x in g if x is not None])
-        g_max = grads(losses["pde"]).max()
+        g_pde = grads(losses["pde"])
+        top = g_pde.max() if self.mode == "max" else g_pde.norm()
         for n in self.names:
             if n not in losses or not losses[n].requires_grad:
                 continue
-            g_mean = grads(losses[n]).mean()
-            hat = float(g_max / (g_mean + 1e-30))
+            g = grads(losses[n])
+            bottom = g.mean() if self.mode == "max" else g.norm()
+            hat = float(top / (bottom + 1e-30))
             new = (1 - self.alpha) * self.weights[n] + self.alpha * hat
             self.weights[n] = float(min(max(new, self.min_weight), self.max_weight))
 

@@ -165,10 +165,13 @@ def test_collocation_sampling():
 def test_adaptive_weights_balance_gradients():
     w = torch.tensor([1.0, 2.0], requires_grad=True)
     losses = {"pde": 10 * (w ** 2).sum(), "ic": 0.5 * (w ** 2).sum()}
-    aw = AdaptiveWeights(names=("ic",), alpha=1.0, every=1)
+    aw = AdaptiveWeights(names=("ic",), alpha=1.0, every=1, mode="max")
     aw.update(losses, [w])
-    # max|grad pde| = 40, mean|grad ic| = 1.5
+    # grad pde = (20, 40), grad ic = (1, 2): max / mean = 40 / 1.5, norm ratio = 20
     assert aw.weights["ic"] == pytest.approx(40 / 1.5)
+    norm = AdaptiveWeights(names=("ic",), alpha=0.5, every=1)
+    norm.update(losses, [w])
+    assert norm.weights["ic"] == pytest.approx(0.5 * 1 + 0.5 * 20)
     state = aw.state_dict()
     other = AdaptiveWeights(names=("ic",))
     other.load_state_dict(state)

@@ -1,0 +1,115 @@
+"""sPINN training: a tiny configuration trains (every loss term decreases, the NS residual
+falls), the files load as documented, and an interrupted run resumes exactly."""
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent))
+from spinn_tiny import tiny_spinn_data  # noqa: E402
+
+from spinn.train import check_config, load_model, predict, train  # noqa: E402
+
+TINY = {"seed": 1,
+        "model": {"encoding": 6, "hidden": 24, "layers": 3, "channels": [4, 8, 8],
+                  "width": 24, "af_width": 24, "time_features": 4},
+        "physics": {"pde": 64, "ic": 32, "bc": 16, "data": 64, "eval_points": 256,
+                    "n_r": 8, "n_z": 5},
+        "train": {"phase1_epochs": 6, "phase2_epochs": 6, "phase3_epochs": 4,
+                  "batch_beats": 6, "lr": 1e-3, "phase1_lr": 3e-3, "adaptive_every": 5,
+                  "threads": 1}}
+
+
+def _rows(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def _quiet(_):
+    pass
+
+
+@pytest.fixture(scope="module")
+def data():
+    return tiny_spinn_data(24, 32)
+
+
+@pytest.fixture(scope="module")
+def trained(data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("spinn") / "run"
+    train(TINY, data, out, log=_quiet)
+    return out
+
+
+def test_every_loss_term_decreases(trained):
+    rows = _rows(trained / "losses.csv")
+    p1 = [r for r in rows if r["phase"] == "1"]
+    for term in ("recon", "af"):
+        assert float(p1[-1][term]) < float(p1[0][term]), term
+    phys = [r for r in rows if r["phase"] in ("2", "3") and r["pde"]]
+    for term in ("pde", "ic", "bc", "data", "stitch"):
+        assert float(phys[-1][term]) < float(phys[0][term]), term
+
+
+def test_ns_residual_falls(trained):
+    rows = _rows(trained / "losses.csv")
+    res = [float(r["ns_residual"]) for r in rows if r["ns_residual"]]
+    assert rows[[i for i, r in enumerate(rows) if r["ns_residual"]][0]]["phase_epoch"] == "0"
+    assert res[-1] < 0.5 * res[0]
+
+
+def test_model_files_load(trained, data):
+    state = torch.load(trained / "model.pt", weights_only=True)
+    assert all(isinstance(v, torch.Tensor) for v in state.values())
+    model, meta = load_model(trained)
+    assert meta["config"]["model"]["hidden"] == 24 and "a_bar" in meta["physics"]
+    assert (trained / "phase1" / "model.json").is_file()
+    out = predict(model, meta, data.test, fields_at={"r_over_a": [0.0, 0.5], "z": [0.0, 1e-3],
+                                                      "n_t": 5})
+    assert out["bp"].shape == data.test.bp.shape and np.all(np.isfinite(out["bp"]))
+    assert 5e3 < out["bp"].mean() < 3e4                         # Pa, not normalised units
+    assert out["u_z"].shape == (data.test.n, 2, 2, 5) == out["u_r"].shape == out["p"].shape
+    assert np.all(np.isfinite(out["u_z"]))
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_resume_is_exact(data, tmp_path):
+    cfg = {**TINY, "train": {**TINY["train"], "phase1_epochs": 2, "phase2_epochs": 2,
+                             "phase3_epochs": 1}}
+    full = train(cfg, data, tmp_path / "full", log=_quiet)
+    seen = []
+
+    def stop_mid_phase2(line):
+        seen.append(line)
+        if line.startswith("phase 2 epoch 1/"):
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        train(cfg, data, tmp_path / "cut", log=stop_mid_phase2)
+    assert not (tmp_path / "cut" / "model.pt").exists()
+    lines = []
+    train(cfg, data, tmp_path / "cut", log=lines.append)
+    assert lines[0].startswith("resumed") and "phase 2, epoch 1" in lines[0]
+    a, b = _rows(full / "losses.csv"), _rows(tmp_path / "cut" / "losses.csv")
+    assert len(a) == len(b) == 6
+    for ra, rb in zip(a, b):
+        for k in ra:
+            if k != "seconds" and ra[k]:
+                assert float(rb[k]) == pytest.approx(float(ra[k]), rel=1e-6, abs=1e-12), k
+    with pytest.raises(ValueError, match="different config"):
+        train({**cfg, "seed": 2}, data, tmp_path / "cut", log=_quiet)
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="unknown option"):
+        check_config({"train": {"epochs": 3}})
+    with pytest.raises(ValueError, match="train.lr"):
+        check_config({"train": {"lr": 5.0}})
+    with pytest.raises(ValueError, match="scheduler"):
+        check_config({"train": {"scheduler": "step"}})
