@@ -16,6 +16,7 @@ over the points that shared it) and the solver's numbers.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections import OrderedDict
 
@@ -188,7 +189,8 @@ def morph_sweep(points, store) -> None:
     for i in order_:
         p = points[i]
         c1 = time.process_time()
-        if p["nominal"] or p["value"] == nominal_value:
+        same = math.isclose(p["value"], nominal_value, rel_tol=1e-9, abs_tol=1e-12)
+        if p["nominal"] or same:
             x, n_it, q = x0, iters, phantom.info.get("min_quality")
             cpu = done_cpu - c0
         else:
@@ -199,7 +201,7 @@ def morph_sweep(points, store) -> None:
             q = morphed.info["min_quality"]
             cpu = time.process_time() - c1 + mesh_cpu / len(points)
         store.put(p, _result(cs.impedance(x), cs, cpu, iterations=n_it, min_quality=q,
-                             morphed=not p["nominal"] and p["value"] != nominal_value))
+                             morphed=not (p["nominal"] or same)))
 
 
 def remesh_point(point, store) -> None:
@@ -216,9 +218,11 @@ def remesh_point(point, store) -> None:
 def compute_task(task, store_root: str) -> None:
     """Compute every point of ``task`` (points of one phantom and sweep) and put each in
     the `studies.runner.PointStore` at ``store_root`` as soon as it is done."""
-    from threadpoolctl import threadpool_limits
-
     from .runner import PointStore
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                       # optional: only the BLAS thread count
+        from contextlib import nullcontext as threadpool_limits
     points = list(task.points)
     if not points:
         return

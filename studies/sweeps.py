@@ -93,6 +93,16 @@ class Study:
 
     def __post_init__(self):
         _check_sweep(self.sweep)
+        if isinstance(self.phantoms, str):
+            raise ValueError(f"study {self.name!r}: phantoms = {self.phantoms!r}: need a "
+                             f"sequence of preset names or paths")
+        object.__setattr__(self, "phantoms", tuple(self.phantoms))
+        try:
+            object.__setattr__(self, "values", tuple(canonical(v) for v in self.values))
+            object.__setattr__(self, "frequency", canonical(self.frequency))
+        except (TypeError, ValueError):
+            raise ValueError(f"study {self.name!r}: values and frequency must be numbers, "
+                             f"got {self.values!r}, {self.frequency!r}") from None
         if not self.phantoms:
             raise ValueError(f"study {self.name!r}: phantoms is empty; allowed: preset names "
                              f"({', '.join(presets.names())}) or preset .toml paths")
@@ -107,6 +117,12 @@ class Study:
     def unit(self) -> tuple[str, float]:
         """(unit name, SI scale) of the values in files and messages."""
         return UNITS[self.sweep][1:]
+
+
+def canonical(value: float) -> float:
+    """``value`` rounded to 12 significant digits: a value read back from a study file in
+    mm (or computed from a preset) then gives the same point key as the original."""
+    return float(f"{float(value):.12g}")
 
 
 def mesh_resolution(resolution: str):
@@ -271,10 +287,10 @@ def nominal_value(sweep: str, anatomy, frequency: float) -> float:
     """A phantom's own value of ``sweep`` (SI): its artery radius, zero depth change and
     shift, Gabriel's blood conductivity at ``frequency``, the study frequency."""
     from phantoms.tissues import admittivity
-    return {"frequency": lambda: float(frequency),
+    return canonical({"frequency": lambda: float(frequency),
             "electrode-shift": lambda: 0.0, "artery-depth": lambda: 0.0,
             "artery-radius": lambda: float(anatomy.artery(ARTERY).radius),
-            "blood-conductivity": lambda: float(admittivity("blood", frequency).real)}[sweep]()
+            "blood-conductivity": lambda: float(admittivity("blood", frequency).real)}[sweep]())
 
 
 def with_radial_artery(anatomy, **changes):
@@ -427,3 +443,10 @@ def check_study(study: Study) -> None:
                                "blood-conductivity": "> 0 S/m"}[study.sweep]
                 raise ValueError(f"{where}, value #{k} = {v / scale:g} {unit}: {exc}; "
                                  f"allowed range for this phantom: {allowed}") from None
+
+
+def compute_task(task, store_root: str) -> None:
+    """Compute a task's points into the store (`studies.sweep_compute.compute_task`; kept
+    there so that study definitions load without the FEM)."""
+    from .sweep_compute import compute_task as run
+    run(task, store_root)

@@ -10,6 +10,15 @@ from studies.sweeps import with_radial_artery
 from wrist_tiny import RESOLUTION, tiny_phantom
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    """One BLAS thread: on a busy 2-core machine OpenBLAS threads inside SuperLU and the
+    Krylov dot products made these tests 10x slower (43 s against 4 s measured)."""
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(1):
+        yield
+
+
 @pytest.fixture(scope="module")
 def phantom(tmp_path_factory):
     return tiny_phantom(tmp_path_factory.mktemp("tiny"))

@@ -13,13 +13,22 @@ from studies.sweeps import Study, check_study, load_study, plan, save_study, stu
 from wrist_tiny import RESOLUTION, tiny_phantom, write_tiny
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    """One BLAS thread: on a busy 2-core machine OpenBLAS threads inside SuperLU and the
+    Krylov dot products made these tests 10x slower (43 s against 4 s measured)."""
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(1):
+        yield
+
+
 # ------------------------------------------------------------------ definitions and files
 
 def test_paper_studies_carry_the_papers_values():
     f = load_study("paper-frequency")
-    assert f.values == pytest.approx(tuple(np.logspace(3, 6, 25)), rel=1e-12)
+    assert f.values == pytest.approx(tuple(np.logspace(3, 6, 25)), rel=1e-11)
     b = load_study("paper-blood-conductivity")
-    assert b.values == pytest.approx(tuple(np.linspace(0.3, 1.1, 25)), rel=1e-12)
+    assert b.values == pytest.approx(tuple(np.linspace(0.3, 1.1, 25)), rel=1e-11)
     s = load_study("paper-electrode-shift")
     assert np.allclose(s.values, sweeps.default_values("electrode-shift"), atol=1e-15)
     # the presets cannot take the paper's radii and upward moves: their files say what
@@ -177,7 +186,6 @@ def test_blood_conductivity_task_matches_individual_solves(tiny, tmp_path):
     from studies.phantom_impedance import phantom_impedances
     from studies.runner import PointStore, point_key, run_stored_task
     from studies.sweep_compute import compute_task
-    from threadpoolctl import threadpool_limits
     preset, phantom = tiny
     st = Study("tiny-blood", "blood-conductivity", (preset,), (1.0,), resolution=RESOLUTION)
     check_study(st)
@@ -187,9 +195,8 @@ def test_blood_conductivity_task_matches_individual_solves(tiny, tmp_path):
     results = [store.get(point_key(p))["result"] for p in task.points]
     assert all(r is not None for r in results)
     for p, r in zip(task.points, results):
-        with threadpool_limits(1):
-            z = phantom_impedances(phantom, 50e3, ["a"], overrides={"blood": p["value"]},
-                                   order=1)["a"]
+        z = phantom_impedances(phantom, 50e3, ["a"], overrides={"blood": p["value"]},
+                               order=1)["a"]
         assert abs(complex(r["R_ohm"], r["X_ohm"]) - z) < 1e-7 * abs(z)
         assert r["dofs"] == phantom.tmesh.mesh.p.shape[1] and r["tets"] > 0
     # more blood conductivity (1.0 S/m against Gabriel's 0.70), lower resistance
