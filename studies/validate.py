@@ -285,58 +285,85 @@ def write_outputs(rows: list[dict], meta: dict, out: Path) -> dict[str, Path]:
                            "package": "wrist-bioz"})
     write_atomically(paths["nc"], lambda tmp: ds.to_netcdf(tmp, engine="scipy"))
 
-    fig, ax = plt.subplots(2, 3, figsize=(15, 7.5), constrained_layout=True)
     sel = lambda case: [r for r in rows if r["case"] == case]
-    pot = sel("potential")
-    if pot:
-        ax[0, 0].plot([r["value"] for r in pot], [1e3 * r["z_analytic"] for r in pot], "o-",
-                      label="paper model")
-        ax[0, 0].plot([r["value"] for r in pot], [1e3 * r["z_fem"] for r in pot], "x--",
-                      label="FEM")
-        ax[0, 0].set(xlabel="distance from the 100 uA source (mm)", ylabel="potential (mV)",
-                     yscale="log", title="single source on the skin")
-        ax[0, 0].legend()
-    for case, axis, xlabel in (("sigma_blood", ax[0, 1], "blood conductivity (S/m)"),
-                               ("gap", ax[1, 0], "electrode gap e1 = e2 (mm)")):
-        pts = sel(case)
-        if not pts:
-            continue
-        axis.plot([r["value"] for r in pts], [r["dz_analytic"] for r in pts], "o-", label="paper model")
-        axis.plot([r["value"] for r in pts], [r["dz_fem"] for r in pts], "x--", label="FEM")
-        axis.set(xlabel=xlabel, ylabel="artery effect dZ (ohm)", title=f"{case} (validation geometry)")
-        axis.axhline(0, color="0.7", lw=0.8)
+    panels = []
+
+    def potential(axis):
+        pot = sel("potential")
+        axis.plot([r["value"] for r in pot], [1e3 * r["z_analytic"] for r in pot], "o-",
+                  label="paper model")
+        axis.plot([r["value"] for r in pot], [1e3 * r["z_fem"] for r in pot], "x--",
+                  label="FEM")
+        axis.set(xlabel="distance from the 100 uA source (mm)", ylabel="potential (mV)",
+                 yscale="log", title="single source on the skin")
         axis.legend()
-    conv = [r for r in sel("convergence") if r["parameter"] == "resolution"]
-    if conv:
-        ax[1, 1].plot([r["value"] for r in conv], [r["dz_fem"] for r in conv], "x-",
-                      label="FEM levels")
-        ax[1, 1].axhline(meta["richardson_dz_ohm"], color="C2", ls="--", label="Richardson")
-        ax[1, 1].set(xlabel="mesh size factor", ylabel="nominal dZ (ohm)", xscale="log",
-                     title=f"convergence: order {meta['observed_order']:.2f}, "
-                           f"error {100 * meta['discretisation_error_dz']:.3f} % of dZ")
-        ax[1, 1].legend()
-    art = sel("artery")
-    if art:
+
+    def sweep(case, xlabel):
+        def draw(axis):
+            pts = sel(case)
+            axis.plot([r["value"] for r in pts], [r["dz_analytic"] for r in pts], "o-",
+                      label="paper model")
+            axis.plot([r["value"] for r in pts], [r["dz_fem"] for r in pts], "x--", label="FEM")
+            axis.set(xlabel=xlabel, ylabel="artery effect dZ (ohm)",
+                     title=f"{case} (validation geometry)")
+            axis.axhline(0, color="0.7", lw=0.8)
+            axis.legend()
+        return draw
+
+    def convergence(axis):
+        conv = [r for r in sel("convergence") if r["parameter"] == "resolution"]
+        axis.plot([r["value"] for r in conv], [r["dz_fem"] for r in conv], "x-",
+                  label="FEM levels")
+        axis.axhline(meta["richardson_dz_ohm"], color="C2", ls="--", label="Richardson")
+        axis.set(xlabel="mesh size factor", ylabel="nominal dZ (ohm)", xscale="log",
+                 title=f"convergence: order {meta['observed_order']:.2f}, "
+                       f"error {100 * meta['discretisation_error_dz']:.3f} % of dZ")
+        axis.legend()
+
+    def artery_scatter(axis):
+        art = sel("artery")
         lim = [min(min(r["dz_fem"], r["dz_analytic"]) for r in art),
                max(max(r["dz_fem"], r["dz_analytic"]) for r in art)]
-        ax[0, 2].plot(lim, lim, color="0.6", lw=0.8, label="equal")
+        axis.plot(lim, lim, color="0.6", lw=0.8, label="equal")
         for model, marker in zip(ARTERY_MODELS, "os"):
             pts = [r for r in art if r["model"] == model]
-            ax[0, 2].plot([r["dz_fem"] for r in pts], [r["dz_analytic"] for r in pts], marker,
-                          mfc="none", label=f"{model} model")
-            ax[1, 2].plot(range(len(pts)), [100 * r["dz_rel_diff"] for r in pts], marker,
-                          mfc="none", label=f"{model} model")
-        ax[0, 2].set(xlabel="dZ FEM (ohm)", ylabel="dZ analytical (ohm)",
-                     title="artery case: Supp. Table 1 ranges")
-        ax[0, 2].legend()
-        ax[1, 2].axhline(2, color="C3", lw=0.8, ls="--", label="2 %")
-        ax[1, 2].set(xlabel="artery case row", ylabel="dz_rel_diff = |dZ_FEM - dZ| / |dZ| (%)",
-                     yscale="log", title="artery case: relative difference")
-        ax[1, 2].legend()
-    for axis in ax.flat:
-        if not axis.has_data():
-            axis.set_axis_off()
-    fig.suptitle("Analytical model (paper eq. 25-37) vs FEM: the artery effect dZ")
+            axis.plot([r["dz_fem"] for r in pts], [r["dz_analytic"] for r in pts], marker,
+                      mfc="none", label=f"{model} model")
+        axis.set(xlabel="dZ FEM (ohm)", ylabel="dZ analytical (ohm)",
+                 title="artery case: Supp. Table 1 ranges")
+        axis.legend()
+
+    def artery_difference(axis):
+        art = sel("artery")
+        for model, marker in zip(ARTERY_MODELS, "os"):
+            pts = [r for r in art if r["model"] == model]
+            axis.plot(range(len(pts)), [100 * r["dz_rel_diff"] for r in pts], marker,
+                      mfc="none", label=f"{model} model")
+        axis.axhline(2, color="C3", lw=0.8, ls="--", label="2 %")
+        axis.set(xlabel="artery case row (validation.csv order)",
+                 ylabel="dz_rel_diff = |dZ_FEM - dZ| / |dZ| (%)", yscale="log",
+                 title="artery case: relative difference")
+        axis.legend()
+
+    if sel("potential"):
+        panels.append(potential)
+    for case, xlabel in (("sigma_blood", "blood conductivity (S/m)"),
+                         ("gap", "electrode gap e1 = e2 (mm)")):
+        if sel(case):
+            panels.append(sweep(case, xlabel))
+    if sel("convergence"):
+        panels.append(convergence)
+    if sel("artery"):
+        panels += [artery_scatter, artery_difference]
+    ncols = min(3, max(len(panels), 1))
+    nrows = max(1, -(-len(panels) // ncols))
+    fig, ax = plt.subplots(nrows, ncols, figsize=(5 * ncols, 3.75 * nrows),
+                           constrained_layout=True, squeeze=False)
+    for draw, axis in zip(panels, ax.flat):
+        draw(axis)
+    for axis in list(ax.flat)[len(panels):]:
+        axis.set_axis_off()
+    fig.suptitle("Analytical models vs FEM: the artery effect dZ")
 
     def save(tmp):
         fig.savefig(tmp, dpi=110, format="png")
