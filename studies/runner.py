@@ -148,12 +148,24 @@ def run_stored_task(compute: Callable, task: Task, store_root: str) -> int:
     return len(missing)
 
 
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _init_worker(threads: int) -> None:
+    """Give each pool worker its share of the cores for BLAS/OpenMP (before numpy loads),
+    unless the user set the variables: ``workers`` processes do not oversubscribe."""
+    for name in _THREAD_VARIABLES:
+        os.environ.setdefault(name, str(threads))
+
+
 class _LocalPool:
     """concurrent.futures process pool (spawned workers: no forked solver state)."""
 
     def __init__(self, workers: int):
+        threads = max(1, (os.cpu_count() or 1) // workers)
         self.pool = cf.ProcessPoolExecutor(max_workers=workers,
-                                           mp_context=multiprocessing.get_context("spawn"))
+                                           mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=_init_worker, initargs=(threads,))
 
     def submit(self, fn, *args):
         return self.pool.submit(fn, *args)

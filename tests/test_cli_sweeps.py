@@ -200,5 +200,7 @@ def test_real_fem_sweep_on_dask_with_a_worker_killed(tmp_path):
     assert local.returncode == 0, local.stderr
     a = xr.open_dataset(tmp_path / "dask" / "results.nc").load()
     b = xr.open_dataset(tmp_path / "local" / "results.nc").load()
+    # equal to rounding (measured 1.1e-13 relative: BLAS threads and summation order may
+    # differ between a dask worker and a pool worker), far below the solver's 1e-9
     for k in ("R_ohm", "X_ohm", "R_nominal_ohm", "X_nominal_ohm"):
-        np.testing.assert_array_equal(a[k].values, b[k].values, err_msg=k)
+        np.testing.assert_allclose(a[k].values, b[k].values, rtol=1e-10, err_msg=k)
