@@ -136,11 +136,13 @@ def _leaf(x):
     return x if x.requires_grad else x.detach().requires_grad_(True)
 
 
-def ns_residuals(fields, r, z, t, alpha2, reynolds):
+def ns_residuals(fields, r, z, t, alpha2, reynolds, terms: bool = False):
     """Residuals e_j r^2 of eq. 40a-c (module docstring) at points (r, z, t) (N,) each.
 
     ``fields(r, z, t) -> (p, u_z, u_r)``: differentiable non-dimensional fields; ``alpha2``
-    scalar or (N,) (per beat), ``reynolds`` scalar.  Returns three (N,) tensors."""
+    scalar or (N,) (per beat), ``reynolds`` scalar.  Returns three (N,) tensors; with
+    ``terms`` also the three sums of the absolute values of each equation's terms (the
+    scale against which a residual is small)."""
     r, z, t = _leaf(r), _leaf(z), _leaf(t)
     p, uz, ur = fields(r, z, t)
     p_r, p_z = _grads(p, (r, z))
@@ -154,7 +156,15 @@ def ns_residuals(fields, r, z, t, alpha2, reynolds):
     e2 = r2 * (alpha2 * ur_t + reynolds * (uz * ur_z + ur * ur_r + p_r) - ur_zz - ur_rr) \
         - r * ur_r + ur
     e3 = r2 * (uz_z + ur_r) + r * ur
-    return e1, e2, e3
+    if not terms:
+        return e1, e2, e3
+    a = torch.abs
+    m1 = r2 * (a(alpha2 * uz_t) + reynolds * (a(uz * uz_z) + a(ur * uz_r) + a(p_z)) + a(uz_zz)
+               + a(uz_rr)) + a(r * uz_r)
+    m2 = r2 * (a(alpha2 * ur_t) + reynolds * (a(uz * ur_z) + a(ur * ur_r) + a(p_r)) + a(ur_zz)
+               + a(ur_rr)) + a(r * ur_r) + a(ur)
+    m3 = r2 * (a(uz_z) + a(ur_r)) + a(r * ur)
+    return (e1, e2, e3), (m1, m2, m3)
 
 
 def wall_eta(p_wall, dur_dt, alpha2, scales: Scales):

@@ -84,10 +84,10 @@ def check_config(config: dict) -> dict:
                 raise ValueError(f"unknown option(s) {sorted(unknown)} in [{key}]; allowed: "
                                  f"{sorted(DEFAULTS[key])}")
             cfg[key].update(value)
-        elif key in ("seed", "dtype", "data"):
+        elif key in ("seed", "dtype", "data", "baselines"):
             cfg[key] = value
         else:
-            raise ValueError(f"unknown config key {key!r}; allowed: seed, dtype, data, "
+            raise ValueError(f"unknown config key {key!r}; allowed: seed, dtype, data, baselines, "
                              f"{', '.join(_SECTIONS)}")
     t, ph = cfg["train"], cfg["physics"]
 
@@ -112,9 +112,9 @@ def check_config(config: dict) -> dict:
         if not (isinstance(t[name], (int, float)) and 0 < t[name] < 1):
             raise ValueError(f"train.{name} = {t[name]!r} is outside the allowed range (0, 1)")
     bad = set(t["adaptive_terms"]) - set(LOSS_TERMS[1:])
-    if bad or not isinstance(t["weights"], dict) or set(t["weights"]) - set(LOSS_TERMS[1:]):
+    if bad or not isinstance(t["weights"], dict) or set(t["weights"]) - set(LOSS_TERMS):
         raise ValueError(f"train.adaptive_terms / train.weights name unknown loss terms; "
-                         f"allowed: {list(LOSS_TERMS[1:])}")
+                         f"allowed: {list(LOSS_TERMS)} (pde only in weights)")
     if t["scheduler"] not in ("plateau", "cosine"):
         raise ValueError(f"train.scheduler = {t['scheduler']!r} is not one of 'plateau', "
                          "'cosine'")
@@ -246,11 +246,12 @@ _GEN: list = [None]         # the sampling generator of the running training (mo
 
 
 def ns_residual_metric(model, beats: _Beats, scales: Scales, grid: Grid, n_points: int,
-                       seed: int) -> float:
+                       seed: int) -> tuple[float, float]:
     """Mean |e_j r^2| (eq. 40a-c, 42b) over ``n_points`` fixed interior points of D' x
-    (0, 2 pi] (fresh: drawn from their own generator, never trained on), beats of ``beats``."""
+    (0, 2 pi] (fresh: drawn from their own generator, never trained on), beats of ``beats``;
+    and the relative residual sum_j mean|e_j| / sum_j mean(sum of |terms of equation j|)."""
     if beats.n == 0:
-        return float("nan")
+        return float("nan"), float("nan")
     g = torch.Generator().manual_seed(int(seed) + 7919)
     dev, dt = beats.res.device, beats.res.dtype
     beat = torch.randint(0, beats.n, (n_points,), generator=g).to(dev)
@@ -258,9 +259,11 @@ def ns_residual_metric(model, beats: _Beats, scales: Scales, grid: Grid, n_point
                for hi in (1.0, grid.z_length, 2 * math.pi))
     with torch.no_grad():
         tags = model.encode(beats.res, beats.aug)[beat]
-    e = ns_residuals(lambda r, z, t: model.fields(r, z, t, tags), r.to(dev, dt), z.to(dev, dt),
-                     t.to(dev, dt), beats.alpha2[beat], scales.reynolds)
-    return float(sum(x.abs().mean() for x in e).detach()) / 3.0
+    e, m = ns_residuals(lambda r, z, t: model.fields(r, z, t, tags), r.to(dev, dt),
+                        z.to(dev, dt), t.to(dev, dt), beats.alpha2[beat], scales.reynolds,
+                        terms=True)
+    res = float(sum(x.abs().mean() for x in e).detach())
+    return res / 3.0, res / max(float(sum(x.mean() for x in m).detach()), 1e-30)
 
 
 def _val_bp_rmse_mmhg(model, beats: _Beats, data, head: str) -> float:
@@ -313,7 +316,7 @@ def _write_model(out: Path, model: SPINN, meta: dict) -> None:
 
 def _write_losses(path: Path, history: list[dict]) -> None:
     cols = ["phase", "epoch", "phase_epoch", "lr", "seconds", "total", "recon", "af",
-            *LOSS_TERMS, *[f"w_{n}" for n in LOSS_TERMS[1:]], "ns_residual",
+            *LOSS_TERMS, *[f"w_{n}" for n in LOSS_TERMS[1:]], "ns_residual", "ns_relative",
             "val_bp_rmse_mmhg"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, cols, extrasaction="ignore")
@@ -452,6 +455,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
         log(f"resumed from {ckpt}: phase {phase}, epoch {done}")
     t_cfg = cfg["train"]
     fixed_weights = {n: float(t_cfg["weights"].get(n, 1.0)) for n in LOSS_TERMS[1:]}
+    pde_weight = float(t_cfg["weights"].get("pde", 1.0))
     counts = {k: ph[k] for k in ("pde", "ic", "bc", "data")}
     epoch_global = len(history)
     log(f"sPINN training on {dev}: {data.train.n} train beats, U = {scales.velocity:.4g} m/s, "
@@ -474,10 +478,10 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                     model.code_shift.copy_(tags.mean(dim=0))
                     model.code_scale.copy_(tags.std(dim=0).clamp_min(1e-3)
                                            if train_b.n > 1 else torch.ones_like(tags[0]))
+                res, rel = ns_residual_metric(model, val_b if val_b.n else train_b, scales,
+                                              grid, ph["eval_points"], cfg["seed"])
                 history.append({"phase": phase, "epoch": epoch_global, "phase_epoch": 0,
-                                "ns_residual": ns_residual_metric(
-                                    model, val_b if val_b.n else train_b, scales, grid,
-                                    ph["eval_points"], cfg["seed"])})
+                                "ns_residual": res, "ns_relative": rel})
                 epoch_global += 1
         tic = time.perf_counter()
         order = torch.randperm(train_b.n, generator=_GEN[0]).to(dev)
@@ -497,7 +501,8 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                                          frozen_encoder=(phase == 2))
                 weights.update(losses, params)
                 lam = {**fixed_weights, **weights.weights}
-                total = losses["pde"] + sum(lam[n] * losses[n] for n in LOSS_TERMS[1:])
+                total = pde_weight * losses["pde"] + sum(lam[n] * losses[n]
+                                                         for n in LOSS_TERMS[1:])
                 losses["total"] = total
             opt.zero_grad(set_to_none=True)
             total.backward()
@@ -516,9 +521,9 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                     **{f"w_{n}": {**fixed_weights, **weights.weights}[n]
                        for n in LOSS_TERMS[1:]}})
         if phase >= 2:
-            row["ns_residual"] = ns_residual_metric(model, val_b if val_b.n else train_b,
-                                                    scales, grid, ph["eval_points"],
-                                                    cfg["seed"])
+            row["ns_residual"], row["ns_relative"] = ns_residual_metric(
+                model, val_b if val_b.n else train_b, scales, grid, ph["eval_points"],
+                cfg["seed"])
         row["val_bp_rmse_mmhg"] = _val_bp_rmse_mmhg(model, val_b, data,
                                                     "af" if phase == 1 else "pinn")
         history.append(row)
@@ -530,7 +535,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
         _write_losses(out / "losses.csv", history)
         log(f"phase {phase} epoch {done}/{n_epochs}: " + ", ".join(
             f"{n} {row[n]:.4g}" for n in ("total", "recon", "af", *LOSS_TERMS, "ns_residual",
-                                          "val_bp_rmse_mmhg") if n in row)
+                                          "ns_relative", "val_bp_rmse_mmhg") if n in row)
             + f" ({row['seconds']:.1f} s)")
     _write_model(out, model, meta | {"phase": 3})
     _write_losses(out / "losses.csv", history)

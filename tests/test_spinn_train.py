@@ -113,3 +113,24 @@ def test_bad_config():
         check_config({"train": {"lr": 5.0}})
     with pytest.raises(ValueError, match="scheduler"):
         check_config({"train": {"scheduler": "step"}})
+
+
+@pytest.mark.slow
+def test_quick_configuration_trains(tmp_path):
+    """spinn/configs/quick.toml on a 400-beat synthetic dataset: all phases run, the model
+    predicts finite BP in Pa and the relative NS residual falls (a few minutes on CPU)."""
+    import tomllib
+
+    from spinn.data import load_spinn_data, tiny_dataset
+
+    cfg_path = Path(__file__).resolve().parents[1] / "spinn" / "configs" / "quick.toml"
+    with open(cfg_path, "rb") as fh:
+        cfg = tomllib.load(fh)
+    data = load_spinn_data(tiny_dataset(tmp_path / "d.nc", n_beats=400, n_subjects=8), cfg)
+    out = train(cfg, data, tmp_path / "run", log=_quiet)
+    rows = _rows(out / "losses.csv")
+    rel = [float(r["ns_relative"]) for r in rows if r["ns_relative"]]
+    assert rel[-1] < rel[0]
+    model, meta = load_model(out)
+    bp = predict(model, meta, data.test)["bp"]
+    assert np.all(np.isfinite(bp)) and 5e3 < bp.mean() < 3e4
