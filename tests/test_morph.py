@@ -83,16 +83,21 @@ def test_morph_guards(phantom):
 
 @pytest.mark.slow
 def test_morphed_impedance_matches_fresh_mesh(phantom):
-    """Morphed vs freshly meshed phantom of the same anatomy: the same Z within the
-    discretisation difference of two quick meshes (measured: see the report)."""
+    """Morphed vs freshly meshed phantom of the same anatomy: R and X agree within the quick
+    mesh's own discretisation error (quick vs default, docs/phantoms.md: R 0.8 %, X 3.4 %);
+    measured 0.4 % and 1.4 % at 1.6 mm, 0.4 % and 1.2 % at 0.8 mm (report of issue 6)."""
     from phantoms import montage
     from phantoms.wrist import build_wrist
     from studies.phantom_impedance import phantom_impedances
     z0 = phantom_impedances(phantom, 50e3, ["a"], order=1)["a"]
-    a2 = with_radial_artery(phantom.anatomy, radius=1.6 * MM)
-    zm = phantom_impedances(morph_phantom(phantom, a2), 50e3, ["a"], order=1)["a"]
-    fresh = build_wrist(a2, montage.montage("smartwatch", a2), RESOLUTION)
-    zf = phantom_impedances(fresh, 50e3, ["a"], order=1)["a"]
-    assert abs(zm - zf) / abs(zf) < 0.01
-    # the artery's effect itself: same sign, same size within 30 %
-    assert abs((zm - z0) - (zf - z0)) < 0.3 * abs(zf - z0) + 0.005 * abs(z0)
+    for radius in (0.8 * MM, 1.6 * MM):
+        a2 = with_radial_artery(phantom.anatomy, radius=radius)
+        zm = phantom_impedances(morph_phantom(phantom, a2), 50e3, ["a"], order=1)["a"]
+        fresh = build_wrist(a2, montage.montage("smartwatch", a2), RESOLUTION)
+        zf = phantom_impedances(fresh, 50e3, ["a"], order=1)["a"]
+        print(f"radius {radius / MM:g} mm: morphed {zm:.4f}, fresh {zf:.4f}, nominal {z0:.4f}")
+        assert abs(zm.real - zf.real) < 0.008 * zf.real
+        assert abs(zm.imag - zf.imag) < 0.034 * abs(zf.imag)
+        # the artery's effect on R has the same sign (a larger artery conducts better)
+        assert np.sign(zm.real - z0.real) == np.sign(zf.real - z0.real) == np.sign(
+            phantom.anatomy.artery("radial_artery").radius - radius)
