@@ -1,6 +1,6 @@
 """Cost of a sPINN training configuration, measured on a few steps and extrapolated.
 
-    python benchmarks/spinn_epoch_cost.py spinn/configs/cpu.toml --data FILE
+    python benchmarks/spinn_epoch_cost.py spinn/configs/cpu.toml --data FILE [FILE ...]
         [--train-beats N] [--steps 8] [--device cpu|cuda] [--threads T]
 
 Trains one short epoch per phase (``--steps`` minibatches each) of the configuration on the
@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config")
-    ap.add_argument("--data", default=None)
+    ap.add_argument("--data", nargs="+", default=None, help="dataset file(s)")
     ap.add_argument("--train-beats", type=int, default=None)
     ap.add_argument("--steps", type=int, default=8)
     ap.add_argument("--device", default=None)
@@ -42,7 +42,7 @@ def main(argv=None) -> int:
         cfg = check_config(tomllib.load(fh))
     if a.data:
         from spinn.data import load_spinn_data
-        data = load_spinn_data(a.data, cfg, seed=cfg["seed"])
+        data = load_spinn_data(a.data if len(a.data) > 1 else a.data[0], cfg, seed=cfg["seed"])
     else:
         from spinn_tiny import tiny_spinn_data
         data = tiny_spinn_data(4 * cfg["train"]["batch_beats"], 100)
