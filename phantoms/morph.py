@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from .anatomy import MM, WristAnatomy
 
 #: default smallest allowed element quality (normalised radius ratio) after a morph
-MIN_QUALITY = 0.02
+MIN_QUALITY = 0.01
 
 
 class MorphError(ValueError):

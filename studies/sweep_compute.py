@@ -4,10 +4,10 @@
   electrode system's matrix is affine in them, A = C + sum_t gamma_t T_t (`fem.sweep.
   electrode_terms`), so one greedy reduced basis (`fem.sweep.multi_affine_sweep`) serves all
   points with a handful of full solves, each point certified by its full residual;
-- artery radius and depth: the nominal mesh is morphed to each point's anatomy
-  (`phantoms.morph`: one topology, no remeshing noise), reassembled, and solved from the
-  Galerkin projection on the previous points' solutions, preconditioned by the nominal
-  point's AMG hierarchy;
+- artery radius and depth: one mesh (of the point whose artery comes closest to the fat) is
+  morphed to each point's anatomy (`phantoms.morph`: one topology, no remeshing noise),
+  reassembled, and solved from the Galerkin projection on the previous points' solutions,
+  preconditioned by the first point's AMG hierarchy;
 - electrode shift: a fresh mesh per point (each point is its own task).
 
 Every point goes to the store as soon as it is done, with R_ohm, X_ohm (Z = R + iX of the
@@ -168,40 +168,46 @@ def _solve(cs, coeff, first=None, previous=()):
     return x, solver, int(info["iterations"][0])
 
 
+def _top_depth(anatomy) -> float:
+    a = anatomy.artery(sweeps.ARTERY)
+    return a.depth - a.radius
+
+
 def morph_sweep(points, store) -> None:
-    """Artery radius or depth: the nominal mesh morphed to every point (one topology)."""
+    """Artery radius or depth: one mesh morphed to every point (one topology).  The mesh is
+    that of the point whose artery comes closest to the fat (the largest radius, the
+    shallowest depth): morphing away from it stretches the thin muscle layer above the
+    artery instead of squeezing it (squeezing inverted an element of a quick preset mesh at
+    +0.1 mm of radius, with one element across the 0.55 mm layer)."""
     from phantoms.morph import morph_phantom
     c0 = time.process_time()
     anatomy, resolution = _nominal(points)
-    nominal_pt = {**points[0], "nominal": True}
-    phantom = build_phantom(anatomy, sweeps.point_montage(nominal_pt, anatomy), resolution)
+    montage = sweeps.point_montage({**points[0], "nominal": True}, anatomy)
+    anatomies = [sweeps.point_anatomy(p, anatomy) for p in points]
+    base = min(range(len(points)), key=lambda i: _top_depth(anatomies[i]))
+    phantom = build_phantom(anatomies[base], montage, resolution)
     config, order = points[0]["config"], int(points[0]["order"])
     cs = ConfigurationSystem(phantom, config, order)
     coeff = cs.coefficients(*sweeps.point_physics(points[0]))
-    mesh_cpu = time.process_time() - c0
-    x0, first, iters = _solve(cs, coeff)
-    first = first if first.method == "amg" else None
-    previous = [x0]
-    nominal_value = sweeps.nominal_value(points[0]["sweep"], anatomy, points[0]["frequency"])
-    order_ = sorted(range(len(points)), key=lambda i: (not points[i]["nominal"],
-                                                       abs(points[i]["value"] - nominal_value)))
-    done_cpu = time.process_time()
-    for i in order_:
-        p = points[i]
+    shared = (time.process_time() - c0) / len(points)
+    first, previous = None, []
+    key = lambda i: abs(points[i]["value"] - points[base]["value"]) if not (
+        points[i]["nominal"] or points[base]["nominal"]) else abs(
+        _top_depth(anatomies[i]) - _top_depth(anatomies[base]))
+    for i in sorted(range(len(points)), key=key):
         c1 = time.process_time()
-        same = math.isclose(p["value"], nominal_value, rel_tol=1e-9, abs_tol=1e-12)
-        if p["nominal"] or same:
-            x, n_it, q = x0, iters, phantom.info.get("min_quality")
-            cpu = done_cpu - c0
-        else:
-            morphed = morph_phantom(phantom, sweeps.point_anatomy(p, anatomy))
-            cp = ConfigurationSystem(morphed, config, order)
-            x, _, n_it = _solve(cp, coeff, first, previous)
-            previous.append(x)
-            q = morphed.info["min_quality"]
-            cpu = time.process_time() - c1 + mesh_cpu / len(points)
-        store.put(p, _result(cs.impedance(x), cs, cpu, iterations=n_it, min_quality=q,
-                             morphed=not (p["nominal"] or same)))
+        morphed = morph_phantom(phantom, anatomies[i])
+        moved = bool(morphed.info["morph"]["moved"])
+        cp = ConfigurationSystem(morphed, config, order) if moved else cs
+        x, solver, n_it = _solve(cp, coeff, first, previous)
+        if first is None and solver.method == "amg":
+            first = solver
+        previous.append(x)
+        store.put(points[i], _result(cs.impedance(x), cs, time.process_time() - c1 + shared,
+                                     iterations=n_it, min_quality=morphed.info["min_quality"],
+                                     morphed=moved,
+                                     max_displacement_mm=morphed.info["morph"].get(
+                                         "max_displacement_mm", 0.0)))
 
 
 def remesh_point(point, store) -> None:

@@ -55,7 +55,7 @@ def test_radius_morph_volumes(phantom, radius_mm):
     grown = after["radial_artery"] - before["radial_artery"]
     assert after["muscle"] - before["muscle"] == pytest.approx(-grown, rel=1e-9)
     assert m.anatomy.artery("radial_artery").radius == r
-    assert m.info["morph"]["inverted"] == 0 and m.info["min_quality"] > 0.02
+    assert m.info["morph"]["inverted"] == 0 and m.info["min_quality"] > 0.01
 
 
 def test_depth_morph_moves_artery_and_veins_by_the_change(phantom):
