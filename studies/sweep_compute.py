@@ -178,8 +178,12 @@ def morph_sweep(points, store) -> None:
     that of the point whose artery comes closest to the fat (the largest radius, the
     shallowest depth): morphing away from it stretches the thin muscle layer above the
     artery instead of squeezing it (squeezing inverted an element of a quick preset mesh at
-    +0.1 mm of radius, with one element across the 0.55 mm layer)."""
-    from phantoms.morph import morph_phantom
+    +0.1 mm of radius, with one element across the 0.55 mm layer).  Points go in order of
+    their distance from that mesh's; where a morph is too large for the mesh
+    (`phantoms.morph.MorphError`), that point is meshed and the points beyond it morph from
+    there: ``mesh_segment`` in the result counts these new meshes (a curve may step between
+    segments)."""
+    from phantoms.morph import MorphError, morph_phantom
     c0 = time.process_time()
     anatomy, resolution = _nominal(points)
     montage = sweeps.point_montage({**points[0], "nominal": True}, anatomy)
@@ -194,9 +198,18 @@ def morph_sweep(points, store) -> None:
     key = lambda i: abs(points[i]["value"] - points[base]["value"]) if not (
         points[i]["nominal"] or points[base]["nominal"]) else abs(
         _top_depth(anatomies[i]) - _top_depth(anatomies[base]))
+    segment = 0
     for i in sorted(range(len(points)), key=key):
         c1 = time.process_time()
-        morphed = morph_phantom(phantom, anatomies[i])
+        try:
+            morphed = morph_phantom(phantom, anatomies[i])
+        except MorphError:
+            # the change is too large for this mesh: mesh this point and morph the points
+            # beyond it from there (a new topology: the curve may step here; recorded)
+            phantom = build_phantom(anatomies[i], montage, resolution)
+            cs = ConfigurationSystem(phantom, config, order)
+            morphed, first, previous = morph_phantom(phantom, anatomies[i]), None, []
+            segment += 1
         moved = bool(morphed.info["morph"]["moved"])
         cp = ConfigurationSystem(morphed, config, order) if moved else cs
         x, solver, n_it = _solve(cp, coeff, first, previous)
@@ -205,7 +218,7 @@ def morph_sweep(points, store) -> None:
         previous.append(x)
         store.put(points[i], _result(cs.impedance(x), cs, time.process_time() - c1 + shared,
                                      iterations=n_it, min_quality=morphed.info["min_quality"],
-                                     morphed=moved,
+                                     morphed=moved, mesh_segment=segment,
                                      max_displacement_mm=morphed.info["morph"].get(
                                          "max_displacement_mm", 0.0)))
 
