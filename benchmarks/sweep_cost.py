@@ -68,6 +68,7 @@ def cost_row(sweep, tasks, results, wall):
     else:
         row["iterations"] = [r.get("iterations") for r in results]
         row["min_quality"] = round(min(r.get("min_quality") or 1 for r in results), 3)
+        row["new_meshes"] = max(r.get("mesh_segment", 0) for r in results)
     return row
 
 
