@@ -331,10 +331,19 @@ def point_physics(point: dict) -> tuple[float, dict]:
     return float(point["frequency"]), {}
 
 
+def preset_digest(phantom: str) -> str:
+    """sha256 (16 hex digits) of the preset file's bytes: part of every point, so a preset
+    edited in place (a user's .toml, or a shipped one in a development install) never
+    reuses results stored for its old contents."""
+    import hashlib
+    return hashlib.sha256(presets._path(phantom).read_bytes()).hexdigest()[:16]
+
+
 def _points(study: Study, phantom: str, anatomy) -> list[dict]:
     common = {"phantom": phantom, "sweep": study.sweep, "montage": study.montage,
               "config": study.config, "frequency": float(study.frequency),
-              "resolution": str(study.resolution), "order": int(study.order)}
+              "resolution": str(study.resolution), "order": int(study.order),
+              "preset_sha256": preset_digest(phantom)}
     nominal = {**common, "value": nominal_value(study.sweep, anatomy, study.frequency),
                "nominal": True}
     return [nominal] + [{**common, "value": float(v), "nominal": False} for v in study.values]

@@ -105,10 +105,25 @@ def test_plan_groups_points_by_mesh():
     nominal = tasks[0].points[0]
     assert nominal["nominal"] and nominal["value"] == pytest.approx(0.7, abs=0.05)
     assert set(nominal) == {"phantom", "sweep", "value", "nominal", "montage", "config",
-                            "frequency", "resolution", "order"}
+                            "frequency", "resolution", "order", "preset_sha256"}
     shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
     assert len(shift) == 4 and all(len(t.points) == 1 for t in shift)
     assert len({t.key for t in shift}) == 4
+
+
+def test_an_edited_preset_file_gets_new_point_keys(tmp_path):
+    """Results stored for a preset file are not reused once the file changes."""
+    from phantoms.presets import PRESET_DIR
+    from studies.runner import point_key
+    preset = tmp_path / "mine.toml"
+    text = (PRESET_DIR / "female-26-bmi22.toml").read_text()
+    preset.write_text(text)
+    study = study_for_sweep("blood-conductivity", phantoms=[str(preset)], quick=True)
+    before = [point_key(p) for t in plan(study) for p in t.points]
+    assert before == [point_key(p) for t in plan(study) for p in t.points]   # deterministic
+    preset.write_text(text + "\n# edited\n")
+    after = [point_key(p) for t in plan(study) for p in t.points]
+    assert not set(before) & set(after)
 
 
 # ------------------------------------------------------------------ reduced bases
