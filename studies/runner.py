@@ -252,8 +252,11 @@ def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: s
     bar = None
     if progress:
         from tqdm import tqdm
+        # on a terminal the bar ticks during long tasks; in a log file it writes only when a
+        # point lands (a redraw every poll would fill the log)
+        live = sys.stderr.isatty()
         bar = tqdm(total=total, initial=reused, desc="points", unit="pt", file=sys.stderr,
-                   dynamic_ncols=True, postfix={"failed": 0})
+                   dynamic_ncols=True, postfix={"failed": 0}, mininterval=0.1 if live else 0)
     done_keys: set[str] = set()
 
     def poll():
@@ -261,7 +264,7 @@ def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: s
         if bar is not None:
             if len(now) != len(done_keys):
                 bar.update(len(now) - len(done_keys))
-            else:
+            elif live:
                 bar.refresh()                     # elapsed time moves during long tasks
         done_keys.clear()
         done_keys.update(now)
