@@ -274,8 +274,14 @@ class WristAnatomy:
                         f"fat's inner boundary at {interface / MM:g} mm; allowed: at least "
                         f"{margin / MM:.3g} mm above or below it")
         items = list(polys.items())
+        lo = {n: q.min(axis=0) for n, q in items}
+        hi = {n: q.max(axis=0) for n, q in items}
         for i, (ni, pi) in enumerate(items):
             for nj, pj in items[i + 1:]:
+                # boxes MIN_GAP apart: the polygons are too (and cannot nest)
+                apart = np.maximum(0.0, np.maximum(lo[nj] - hi[ni], lo[ni] - hi[nj]))
+                if np.hypot(*apart) >= MIN_GAP:
+                    continue
                 gap = polygon_gap(pi, pj)
                 if gap < MIN_GAP:
                     what = "overlap" if gap < 0 else f"are {gap / MM:.3g} mm apart"
