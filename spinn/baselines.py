@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .data import BeatSplit, SpinnData
+from .data import BeatSplit, SpinnData, merged_table
 
 BASELINES = ("linear", "mlp")
 
@@ -36,12 +36,7 @@ BASELINE_DEFAULTS: dict = {
 
 def check_baseline_config(config: dict | None) -> dict:
     """config["baselines"] over `BASELINE_DEFAULTS`, validated (ValueError naming the key)."""
-    c = dict((config or {}).get("baselines", {}) or {})
-    unknown = sorted(set(c) - set(BASELINE_DEFAULTS))
-    if unknown:
-        raise ValueError(f"unknown key(s) in [baselines]: {unknown}; allowed: "
-                         f"{sorted(BASELINE_DEFAULTS)}")
-    c = {**BASELINE_DEFAULTS, **c}
+    c = merged_table(config, "baselines", BASELINE_DEFAULTS)
     models = c["models"]
     if isinstance(models, str) or any(m not in BASELINES for m in models):
         raise ValueError(f"baselines.models = {models!r} is outside the allowed range: a list "

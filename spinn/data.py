@@ -67,15 +67,20 @@ def _bad(name, value, allowed) -> ValueError:
     return ValueError(f"data.{name} = {value!r} is outside the allowed range: {allowed}")
 
 
+def merged_table(config: dict | None, table: str, defaults: dict) -> dict:
+    """config[table] merged over ``defaults``; ValueError naming unknown keys."""
+    given = dict((config or {}).get(table, {}) or {})
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"unknown key(s) in [{table}]: {unknown}; allowed: "
+                         f"{sorted(defaults)}")
+    return {**defaults, **given}
+
+
 def check_data_config(config: dict | None) -> dict:
     """config["data"] merged over `DATA_DEFAULTS`, validated (unknown keys and values out of
     range raise ValueError naming the key)."""
-    data = dict((config or {}).get("data", {}) or {})
-    unknown = sorted(set(data) - set(DATA_DEFAULTS))
-    if unknown:
-        raise ValueError(f"unknown key(s) in [data]: {unknown}; allowed: "
-                         f"{sorted(DATA_DEFAULTS)}")
-    c = {**DATA_DEFAULTS, **data}
+    c = merged_table(config, "data", DATA_DEFAULTS)
 
     def integer(name, low):
         v = c[name]
