@@ -3,8 +3,8 @@ process pool or a dask.distributed cluster (subcommands registered on the main p
 
 Both validate the whole study (``sweeps.check_study``) before any point runs, store each
 finished point under the store folder (default ``OUT/store``), write ``results.nc``,
-``results.csv``, ``regression.csv``, ``results.png`` and ``study.toml`` in ``OUT``, and end
-with one line ``points: N computed, M reused``.  Exit code 1 when a point failed.
+``results.csv``, ``regression.csv``, ``smoothness.csv``, ``summary.json``, ``results.png``
+and ``study.toml`` in ``OUT``, and end with one line ``points: N computed, M reused``.  Exit code 1 when a point failed.
 """
 from __future__ import annotations
 
@@ -100,7 +100,8 @@ def _cmd_study(args) -> int:
 
 def _run_options(p) -> None:
     p.add_argument("--out", required=True, help="output folder (results.nc, results.csv, "
-                                                "regression.csv, results.png, study.toml)")
+                                                "regression.csv, smoothness.csv, summary.json, "
+                                                "results.png, study.toml)")
     p.add_argument("--store", default=None, help="point store folder, may be shared between "
                                                  "studies (default OUT/store)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address, "

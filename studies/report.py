@@ -3,8 +3,14 @@
 ``collect`` gathers a study's points (dims phantom x value) with R, X, |Z|, phase and the
 percent change of R and X from each phantom's nominal point (``100 (R - R_nom) / R_nom``, the
 same for X: for a capacitive X < 0 a positive change means a larger |X|).  ``write_report``
-writes ``results.nc``, ``results.csv``, ``regression.csv`` and ``results.png`` (Fig. 3i-l /
-Extended Data Fig. 1a-d style), each atomically.
+writes ``results.nc``, ``results.csv``, ``regression.csv``, ``smoothness.csv``,
+``summary.json`` and ``results.png`` (Fig. 3i-l / Extended Data Fig. 1a-d style), each
+atomically.
+
+Smoothness (``smoothness``): a geometry sweep's curve R(value) or X(value) is fitted by a
+low-order polynomial (cubic; quartic for the electrode shift, whose curve bends twice); the
+largest residual over the mean step-to-step change is the measure of remeshing noise (the
+study issue asks for under ``SMOOTH_RATIO`` = 0.1).
 """
 from __future__ import annotations
 
@@ -34,6 +40,12 @@ CSV_COLUMNS = ["phantom", "sweep", "value", "R_ohm", "X_ohm", "abs_Z_ohm", "phas
                "dR_percent", "dX_percent", "nominal"]
 REGRESSION_COLUMNS = ["sweep", "quantity", "phantom", "regressor", "n", "slope", "intercept",
                       "r", "r2", "F", "p"]
+SMOOTHNESS_COLUMNS = ["sweep", "quantity", "phantom", "degree", "n", "max_residual_ohm",
+                      "mean_step_ohm", "ratio", "smooth"]
+#: polynomial degree of the smooth fit per geometry sweep
+SMOOTH_DEGREE = {"artery-radius": 3, "artery-depth": 3, "electrode-shift": 4}
+#: the largest residual from the smooth fit allowed, as a fraction of the mean step
+SMOOTH_RATIO = 0.1
 _MAIN = ("R_ohm", "X_ohm")
 
 
@@ -161,6 +173,67 @@ def regression(ds: xr.Dataset) -> list[dict]:
     return rows
 
 
+def smoothness(ds: xr.Dataset) -> list[dict]:
+    """Rows (per phantom, R and X) of the smooth-fit residual over the step-to-step change of
+    a geometry sweep (``SMOOTH_DEGREE``); empty for the other sweeps.  A curve needs at least
+    degree + 2 finite points (one residual degree of freedom) to be judged."""
+    sweep = ds.attrs.get("sweep", "")
+    degree = SMOOTH_DEGREE.get(sweep)
+    if degree is None:
+        return []
+    x_all = ds["value"].values
+    rows = []
+    for q in _MAIN:
+        for ph in ds["phantom"].values:
+            y = ds[q].sel(phantom=ph).values
+            ok = np.isfinite(y)
+            x, y = x_all[ok], y[ok]
+            row = {"sweep": sweep, "quantity": q, "phantom": str(ph), "degree": degree,
+                   "n": len(x), "max_residual_ohm": np.nan, "mean_step_ohm": np.nan,
+                   "ratio": np.nan, "smooth": False}
+            if len(x) >= degree + 2:
+                t = (x - x.mean()) / np.ptp(x)         # centred and scaled: a well-posed fit
+                fit = np.polynomial.polynomial.polyfit(t, y, degree)
+                residual = np.abs(y - np.polynomial.polynomial.polyval(t, fit)).max()
+                step = np.abs(np.diff(y)).mean()
+                ratio = residual / step if step > 0 else np.inf
+                row.update(max_residual_ohm=residual, mean_step_ohm=step, ratio=ratio,
+                           smooth=bool(ratio < SMOOTH_RATIO))
+            rows.append(row)
+    return rows
+
+
+def change_summary(ds: xr.Dataset) -> dict:
+    """Size of the sweep's effect: for dR% and dX%, the mean and sample SD over every sweep
+    point of every phantom of |change from nominal| (how the paper quotes its shift and
+    depth sweeps, e.g. 10.2 % +- 14.2 %), and each phantom's largest |change|."""
+    out = {}
+    for q in ("dR_percent", "dX_percent"):
+        v = np.abs(ds[q].values)
+        finite = v[np.isfinite(v)]
+        out[q] = {"mean_abs": float(finite.mean()) if finite.size else float("nan"),
+                  "sd_abs": float(finite.std(ddof=1)) if finite.size > 1 else float("nan"),
+                  "max_abs_per_phantom": {str(ph): float(np.nanmax(v[i])) if np.isfinite(
+                      v[i]).any() else float("nan")
+                      for i, ph in enumerate(ds["phantom"].values)}}
+    return out
+
+
+def summary(ds: xr.Dataset) -> dict:
+    """The study's headline numbers (summary.json): point counts, effect sizes, the
+    mean-curve regressions of R and X, and the smoothness verdict of geometry sweeps."""
+    fits = {row["quantity"]: {k: row[k] for k in ("slope", "r", "r2", "p")}
+            for row in regression(ds) if row["phantom"] == "mean"
+            and row["quantity"] in _MAIN}
+    smooth = smoothness(ds)
+    return {"study": ds.attrs.get("study", ""), "sweep": ds.attrs.get("sweep", ""),
+            "points": int(ds.attrs.get("points", 0)),
+            "missing_points": int(ds.attrs.get("missing_points", 0)),
+            "change_from_nominal": change_summary(ds), "mean_regression": fits,
+            "smoothness_max_ratio": max((r["ratio"] for r in smooth), default=None),
+            "smooth": all(r["smooth"] for r in smooth) if smooth else None}
+
+
 def _fmt(v) -> str:
     if isinstance(v, (bool, np.bool_)):
         return str(bool(v)).lower()
@@ -258,14 +331,19 @@ def write_netcdf(ds: xr.Dataset, path: Path) -> None:
 
 
 def write_report(study, ds: xr.Dataset, out_dir) -> dict[str, Path]:
-    """Write results.nc, results.csv, regression.csv and results.png in ``out_dir``."""
+    """Write results.nc, results.csv, regression.csv, smoothness.csv, summary.json and
+    results.png in ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"netcdf": out / "results.nc", "table": out / "results.csv",
-             "regression": out / "regression.csv", "figure": out / "results.png"}
+             "regression": out / "regression.csv", "smoothness": out / "smoothness.csv",
+             "summary": out / "summary.json", "figure": out / "results.png"}
     write_netcdf(ds, paths["netcdf"])
     header, rows = tidy_rows(ds)
     _write_csv(paths["table"], header, rows)
     _write_csv(paths["regression"], REGRESSION_COLUMNS, regression(ds))
+    _write_csv(paths["smoothness"], SMOOTHNESS_COLUMNS, smoothness(ds))
+    text = json.dumps(summary(ds), indent=2, allow_nan=True) + "\n"
+    write_atomically(paths["summary"], lambda tmp: Path(tmp).write_text(text))
     _figure(ds, paths["figure"])
     return paths

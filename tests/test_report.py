@@ -1,13 +1,16 @@
 """studies.report on synthetic stores: regression against numpy and the F distribution,
-percent change from nominal, CSV columns, NetCDF round trip, the figure file."""
+percent change from nominal, smoothness of a curve, CSV columns, NetCDF round trip, the
+figure file."""
 import csv
+import json
 
 import numpy as np
 import pytest
 import xarray as xr
 from scipy import stats
 
-from studies.report import CSV_COLUMNS, collect_points, regression, write_report
+from studies.report import (CSV_COLUMNS, SMOOTH_RATIO, change_summary, collect_points,
+                            regression, smoothness, write_report)
 from studies.runner import PointStore
 
 VALUES = np.linspace(1.5e-3, 3e-3, 7)
@@ -81,6 +84,51 @@ def test_regression_against_numpy_and_f_distribution(tmp_path):
     assert rows[("X_ohm", "exact")]["slope"] == pytest.approx(-1000, rel=1e-9)
 
 
+def curve_dataset(y):
+    """A one-phantom radius sweep with R = y (X = -y / 4)."""
+    x = np.linspace(1.5e-3, 3e-3, len(y))
+    return xr.Dataset({"R_ohm": (("phantom", "value"), [y]),
+                       "X_ohm": (("phantom", "value"), [-np.asarray(y) / 4])},
+                      coords={"phantom": ["p"], "value": x}, attrs={"sweep": "artery-radius"})
+
+
+def test_smoothness_separates_a_smooth_curve_from_remeshing_steps():
+    t = np.linspace(0, 1, 17)
+    cubic = 100 - 3 * t - 2 * t ** 2 + 1.5 * t ** 3       # a cubic is fitted exactly
+    rows = {r["quantity"]: r for r in smoothness(curve_dataset(cubic))}
+    assert rows["R_ohm"]["ratio"] < 1e-9 and rows["R_ohm"]["smooth"]
+    steps = np.abs(np.diff(cubic)).mean()
+    assert rows["R_ohm"]["mean_step_ohm"] == pytest.approx(steps, rel=1e-12)
+    assert rows["X_ohm"]["mean_step_ohm"] == pytest.approx(steps / 4, rel=1e-12)
+    # a jump of one step's size at a remeshed segment boundary is not smooth
+    jumped = cubic + np.where(t > 0.5, steps, 0.0)
+    r = {r["quantity"]: r for r in smoothness(curve_dataset(jumped))}["R_ohm"]
+    assert r["ratio"] > 2 * SMOOTH_RATIO and not r["smooth"]
+    # noise of 5 % of a step passes, of 30 % does not (alternating signs: no polynomial
+    # of degree 3 absorbs it; the largest residual stays close to the noise amplitude)
+    sign = (-1.0) ** np.arange(17)
+    small = {r["quantity"]: r for r in smoothness(curve_dataset(cubic + 0.05 * steps * sign))}
+    large = {r["quantity"]: r for r in smoothness(curve_dataset(cubic + 0.3 * steps * sign))}
+    assert 0.03 < small["R_ohm"]["ratio"] < SMOOTH_RATIO and small["R_ohm"]["smooth"]
+    assert large["R_ohm"]["ratio"] > 0.2 and not large["R_ohm"]["smooth"]
+    # non-geometry sweeps are not judged
+    ds = curve_dataset(cubic)
+    ds.attrs["sweep"] = "blood-conductivity"
+    assert smoothness(ds) == []
+
+
+def test_change_summary_mean_and_sd_of_absolute_changes(tmp_path):
+    store, points = synthetic_store(tmp_path)
+    ds = collect_points(points, store, "artery-radius")
+    got = change_summary(ds)["dR_percent"]
+    changes = np.abs(ds["dR_percent"].values.ravel())
+    assert got["mean_abs"] == pytest.approx(changes.mean(), rel=1e-12)
+    assert got["sd_abs"] == pytest.approx(np.std(changes, ddof=1), rel=1e-12)
+    R = 120 - 8000 * VALUES
+    assert got["max_abs_per_phantom"]["exact"] == pytest.approx(
+        np.abs(R - 100).max(), rel=1e-12)            # R_nom = 100: percent = ohm
+
+
 def test_write_report_files(tmp_path):
     store, points = synthetic_store(tmp_path / "store")
     ds = collect_points(points, store, "artery-radius", name="radius-test")
@@ -102,5 +150,13 @@ def test_write_report_files(tmp_path):
     reg = list(csv.DictReader(paths["regression"].open()))
     assert {r["phantom"] for r in reg} == {"exact", "noisy", "mean"}
     assert {"slope", "intercept", "r", "r2", "p"} <= set(reg[0])
+    smooth = list(csv.DictReader(paths["smoothness"].open()))
+    assert {(r["quantity"], r["phantom"]) for r in smooth} == {
+        (q, ph) for q in ("R_ohm", "X_ohm") for ph in ("exact", "noisy")}
+    assert [r["smooth"] for r in smooth if r["phantom"] == "exact"] == ["true", "true"]
+    headline = json.loads(paths["summary"].read_text())
+    assert headline["points"] == len(points) and headline["missing_points"] == 0
+    assert headline["mean_regression"]["R_ohm"]["r"] < -0.99
+    assert headline["smooth"] is False                 # the noisy phantom is not smooth
     assert paths["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list((tmp_path / "out").glob("*.part"))
