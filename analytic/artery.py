@@ -225,25 +225,19 @@ def k_rule(scale, ratio, settings=DEFAULT_ARTERY):
     """Gauss-Legendre nodes in kappa for rows with decay scale ``scale`` (integrand
     ~ e^{-kappa scale}); in x = kappa scale the panels widen with x but never span more than
     ``k_panel_phase`` of cos(kappa (e1 + e2)), (e1 + e2) = ``ratio`` * scale (per row).
-    Rows with fewer nodes are padded with zero-weight copies of their last node."""
-    scale = np.asarray(scale, float)
+    Rows with fewer panels are padded with zero-weight nodes at x = ``k_xmax``."""
+    scale = np.asarray(scale, float).ravel()
     ratio = np.broadcast_to(np.asarray(ratio, float), scale.shape)
-    rules = {}
-    for q in np.unique(ratio):
-        cap = settings.k_panel_phase / q
-        edges = list(settings.k_near_edges)
-        while edges[-1] < settings.k_xmax:
-            width = min(cap, settings.k_panel_width * (1.0 + settings.k_panel_growth * edges[-1]))
-            edges.append(min(edges[-1] + width, settings.k_xmax))
-        rules[q] = composite_rule(np.asarray(edges), settings.k_nodes)
-    size = max(x.size for x, _ in rules.values())
-    nodes = np.empty((scale.size, size))
-    weights = np.zeros((scale.size, size))
-    for i, q in enumerate(ratio):
-        x, w = rules[q]
-        nodes[i, :x.size], nodes[i, x.size:] = x, x[-1]
-        weights[i, :x.size] = w
-    return nodes / scale[:, None], weights / scale[:, None]
+    cap = settings.k_panel_phase / ratio
+    # the panel edges of every row at once: row i stops growing once it reaches k_xmax
+    edges = [np.full(scale.shape, e) for e in settings.k_near_edges]
+    while np.any(edges[-1] < settings.k_xmax):
+        last = edges[-1]
+        width = np.minimum(cap, settings.k_panel_width * (1.0 + settings.k_panel_growth * last))
+        edges.append(np.where(last < settings.k_xmax,
+                              np.minimum(last + width, settings.k_xmax), last))
+    x, w = composite_rule(np.stack(edges, axis=-1), settings.k_nodes)
+    return x / scale[:, None], w / scale[:, None]
 
 
 # ---------------------------------------------------------------------------------------
@@ -299,8 +293,9 @@ def scaled_bessels(n_max, x):
     """ive(n, x), kve(n, x) for n = 0..n_max + 1 (last axis), x > 0.
 
     K by forward recurrence from scipy's k0e, k1e (stable); I from the ratios
-    r_n = I_{n+1}/I_n, by the backward recurrence r_n = 1/(2(n+1)/x + r_{n+1}) started far
-    above x (stable), and the Wronskian I_n K_{n+1} + I_{n+1} K_n = 1/x, which gives
+    r_n = I_{n+1}/I_n, by the backward recurrence r_n = 1/(2(n+1)/x + r_{n+1}) started above
+    both n_max and x (stable: from n_max + 8 + 1.5 x the ratios agree to 1 ulp with a start at
+    400, 1e-6 <= x <= 40), and the Wronskian I_n K_{n+1} + I_{n+1} K_n = 1/x, which gives
     ive_0 = 1/(x (kve_1 + r_0 kve_0)): two scipy evaluations instead of four."""
     x = np.asarray(x, float)
     flat = np.ascontiguousarray(x.ravel())
@@ -309,24 +304,28 @@ def scaled_bessels(n_max, x):
 
 
 @njit(cache=True)
+def _bessel_point(x, k0, k1, n_max, iv, kv):
+    """scaled_bessels at one x into iv[:n_max + 2], kv[:n_max + 2] (k0, k1: k0e(x), k1e(x))."""
+    kv[0], kv[1] = k0, k1
+    for n in range(1, n_max + 1):
+        kv[n + 1] = kv[n - 1] + (2.0 * n / x) * kv[n]
+    ratio = 0.0
+    for n in range(n_max + 8 + int(1.5 * x), n_max, -1):
+        ratio = 1.0 / (2.0 * (n + 1) / x + ratio)
+    for n in range(n_max, -1, -1):                 # iv[n + 1] holds r_n for now
+        ratio = 1.0 / (2.0 * (n + 1) / x + ratio)
+        iv[n + 1] = ratio
+    iv[0] = 1.0 / (x * (kv[1] + iv[1] * kv[0]))
+    for n in range(n_max + 1):
+        iv[n + 1] *= iv[n]
+
+
+@njit(cache=True)
 def _bessel_recurrences(x, k0, k1, n_max):
-    m = n_max + 2
-    iv = np.empty((x.size, m))
-    kv = np.empty((x.size, m))
-    ratios = np.empty(m)
+    iv = np.empty((x.size, n_max + 2))
+    kv = np.empty((x.size, n_max + 2))
     for i in range(x.size):
-        xi = x[i]
-        kv[i, 0], kv[i, 1] = k0[i], k1[i]
-        for n in range(1, n_max + 1):
-            kv[i, n + 1] = kv[i, n - 1] + (2.0 * n / xi) * kv[i, n]
-        ratio = 0.0
-        for n in range(n_max + 24 + int(2.0 * xi) + 1, -1, -1):
-            ratio = 1.0 / (2.0 * (n + 1) / xi + ratio)
-            if n <= n_max:
-                ratios[n] = ratio
-        iv[i, 0] = 1.0 / (xi * (kv[i, 1] + ratios[0] * kv[i, 0]))
-        for n in range(n_max + 1):
-            iv[i, n + 1] = iv[i, n] * ratios[n]
+        _bessel_point(x[i], k0[i], k1[i], n_max, iv[i], kv[i])
     return iv, kv
 
 
@@ -419,98 +418,133 @@ def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(nodes), np.array(weights)
 
 
+@njit(cache=True)
+def _solve(mat, rhs, size):
+    """Solve mat[:size, :size] y = rhs[:size] in place (rhs becomes y): Gaussian elimination
+    with partial pivoting."""
+    for col in range(size):
+        piv = col
+        best = abs(mat[col, col])
+        for rr in range(col + 1, size):
+            if abs(mat[rr, col]) > best:
+                best = abs(mat[rr, col])
+                piv = rr
+        if piv != col:
+            for q in range(col, size):
+                tmp = mat[col, q]
+                mat[col, q] = mat[piv, q]
+                mat[piv, q] = tmp
+            tmp = rhs[col]
+            rhs[col] = rhs[piv]
+            rhs[piv] = tmp
+        inv = 1.0 / mat[col, col]
+        for rr in range(col + 1, size):
+            f = mat[rr, col] * inv
+            if f != 0.0:
+                for q in range(col + 1, size):
+                    mat[rr, q] -= f * mat[col, q]
+                rhs[rr] -= f * rhs[col]
+    for col in range(size - 1, -1, -1):
+        acc = rhs[col]
+        for q in range(col + 1, size):
+            acc -= mat[col, q] * rhs[q]
+        rhs[col] = acc / mat[col, col]
+
+
 @njit(cache=True, parallel=True)
-def _modal_kernel(group, kappa, wk, b, sn, a, sb, sm, L, half, pref, iv, kv, brow, n_max,
-                  per_contrast, nrow):
-    """dZ per row r (geometry group[r]): the cylinder factors, the real interaction system
-    (1 - H diag(tau)) w = beta in balanced form, and the kappa quadrature.
-    ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast);
-    ``nrow``: the orders |n| <= nrow[r] <= n_max used for row r; ``brow``: the row of
-    ``iv``, ``kv`` (Bessel functions of kappa a) that row r uses (rows of one geometry and
-    radius share it)."""
-    n_rows = group.size
+def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, b, sn, k0, k1,
+                  sb, sm, L, half, pref, n_max, per_contrast):
+    """dZ per row: the cylinder factors, the real interaction system and the kappa sum.
+
+    Pair p (a distinct geometry pair_geo[p] and radius pair_radius[p], orders |n| <=
+    pair_modes[p]) owns the rows order[start[p]:start[p + 1]] (one per sigma_b = sb[row]);
+    the Bessel functions of x = kappa a (k0, k1: k0e, k1e at x) are shared by its rows.
+    ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast).
+
+    The system w_m - sum_n F_m S_|m+n| G_n w_n = beta_m, n, m = -N..N (F_m = e^{2x} ive_m,
+    G_n = (C_n - 1)/kve_n, beta_n = e^x ive_n b_n), commutes with n -> -n, and b_{-n} =
+    conj(b_n): Re w is even and Im w odd, so it splits into an even system for Re w_0..N,
+    (S_m G_0, (S_{m+n} + S_|m-n|) G_n), and an odd one for Im w_1..N, (S_{m+n} - S_|m-n|) G_n,
+    (void when the artery has no offset: Im beta = 0)."""
+    n_pairs = pair_geo.size
     n_k = kappa.shape[1]
-    m_modes = 2 * n_max + 1
-    out = np.zeros(n_rows)
-    for r in prange(n_rows):
-        g = group[r]
-        br = brow[r]
-        mat = np.empty((m_modes, m_modes))
-        rhs = np.empty((m_modes, 2))
-        beta = np.empty(m_modes, np.complex128)
-        dcr = np.empty(n_max + 1)
-        cm1 = np.empty(n_max + 1)
-        perfect = math.isinf(sb[r])
-        nr = nrow[r]
-        mr = 2 * nr + 1
-        off = n_max - nr
-        acc = 0.0
+    m_size = n_max + 1
+    out = np.zeros(order.size)
+    for p in prange(n_pairs):
+        g = pair_geo[p]
+        a = pair_radius[p]
+        nr = pair_modes[p]
+        iv = np.empty(n_max + 2)
+        kv = np.empty(n_max + 2)
+        ratio = np.empty(m_size)            # I_n' / I_n
+        ipk = np.empty(m_size)              # ive_n' kve_n
+        ikq = np.empty(m_size)              # -ive_n kve_n'
+        fm = np.empty(m_size)
+        re_b = np.empty(m_size)
+        im_b = np.empty(m_size)
+        gq = np.empty(m_size)
+        dcr = np.empty(m_size)
+        mat = np.empty((m_size, m_size))
+        rhs = np.empty(m_size)
+        sm_g = sm[g]
         for k in range(n_k):
             if wk[g, k] == 0.0:
                 continue
             kp = kappa[g, k]
-            x = kp * a[r]
+            x = kp * a
+            _bessel_point(x, k0[p, k], k1[p, k], nr, iv, kv)
             ex = math.exp(x)
+            odd = False
             for n in range(nr + 1):
-                i_n, k_n = iv[br, k, n], kv[br, k, n]
                 nm1 = 1 if n == 0 else n - 1
-                ip = 0.5 * (iv[br, k, nm1] + iv[br, k, n + 1])
-                kq = 0.5 * (kv[br, k, nm1] + kv[br, k, n + 1])
-                if perfect:
-                    dcr[n] = sm[r] / (x * ip * k_n) * ip / i_n
-                    cm1[n] = -1.0
-                else:
-                    den = sb[r] * ip * k_n + sm[r] * i_n * kq
-                    contrast = 1.0 if per_contrast else sb[r] - sm[r]
-                    dcr[n] = contrast * sm[r] / (x * den) * ip / i_n
-                    cm1[n] = -(sb[r] - sm[r]) * ip * k_n / den
-            for m in range(mr):
-                beta[m] = iv[br, k, abs(m - nr)] * ex * b[g, k, m + off]
-                rhs[m, 0] = beta[m].real
-                rhs[m, 1] = beta[m].imag
-                fm = ex * ex * iv[br, k, abs(m - nr)]
-                for q in range(mr):
-                    nq = abs(q - nr)
-                    mat[m, q] = -fm * sn[g, k, abs(m + q - 2 * nr)] * cm1[nq] / kv[br, k, nq]
-                mat[m, m] += 1.0
-            # Gaussian elimination with partial pivoting, two right-hand sides
-            for col in range(mr):
-                piv = col
-                best = abs(mat[col, col])
-                for rr in range(col + 1, mr):
-                    if abs(mat[rr, col]) > best:
-                        best = abs(mat[rr, col])
-                        piv = rr
-                if piv != col:
-                    for q in range(mr):
-                        tmp = mat[col, q]
-                        mat[col, q] = mat[piv, q]
-                        mat[piv, q] = tmp
-                    for q in range(2):
-                        tmp = rhs[col, q]
-                        rhs[col, q] = rhs[piv, q]
-                        rhs[piv, q] = tmp
-                inv = 1.0 / mat[col, col]
-                for rr in range(col + 1, mr):
-                    f = mat[rr, col] * inv
-                    if f != 0.0:
-                        for q in range(col + 1, mr):
-                            mat[rr, q] -= f * mat[col, q]
-                        rhs[rr, 0] -= f * rhs[col, 0]
-                        rhs[rr, 1] -= f * rhs[col, 1]
-            for col in range(mr - 1, -1, -1):
-                s0, s1_ = rhs[col, 0], rhs[col, 1]
-                for q in range(col + 1, mr):
-                    s0 -= mat[col, q] * rhs[q, 0]
-                    s1_ -= mat[col, q] * rhs[q, 1]
-                rhs[col, 0] = s0 / mat[col, col]
-                rhs[col, 1] = s1_ / mat[col, col]
-            modal = 0.0
-            for m in range(mr):
-                bm = beta[mr - 1 - m]
-                modal += dcr[abs(m - nr)] * (rhs[m, 0] * bm.real - rhs[m, 1] * bm.imag)
-            acc += wk[g, k] * modal * kp * math.sin(kp * L[r]) * math.sin(kp * half[r])
-        out[r] = -8.0 * pref[r] ** 2 * a[r] * acc
+                ip = 0.5 * (iv[nm1] + iv[n + 1])
+                kq = 0.5 * (kv[nm1] + kv[n + 1])
+                ratio[n] = ip / iv[n]
+                ipk[n] = ip * kv[n]
+                ikq[n] = iv[n] * kq
+                fm[n] = ex * ex * iv[n]
+                beta = iv[n] * ex * b[g, k, n_max + n]
+                re_b[n] = beta.real
+                im_b[n] = beta.imag
+                odd = odd or beta.imag != 0.0
+            weight = wk[g, k] * kp * math.sin(kp * L[g]) * math.sin(kp * half[g])
+            for j in range(start[p], start[p + 1]):
+                row = order[j]
+                sbr = sb[row]
+                perfect = math.isinf(sbr)
+                for n in range(nr + 1):
+                    if perfect:
+                        dcr[n] = sm_g / (x * ipk[n]) * ratio[n]
+                        gq[n] = -1.0 / kv[n]
+                    else:
+                        den = sbr * ipk[n] + sm_g * ikq[n]
+                        contrast = 1.0 if per_contrast else sbr - sm_g
+                        dcr[n] = contrast * sm_g / (x * den) * ratio[n]
+                        gq[n] = -(sbr - sm_g) * ipk[n] / den / kv[n]
+                # even system: Re w_0..nr
+                for m in range(nr + 1):
+                    mat[m, 0] = -fm[m] * sn[g, k, m] * gq[0]
+                    for q in range(1, nr + 1):
+                        mat[m, q] = -fm[m] * (sn[g, k, m + q] + sn[g, k, abs(m - q)]) * gq[q]
+                    mat[m, m] += 1.0
+                    rhs[m] = re_b[m]
+                _solve(mat, rhs, nr + 1)
+                modal = dcr[0] * rhs[0] * re_b[0]
+                for m in range(1, nr + 1):
+                    modal += 2.0 * dcr[m] * rhs[m] * re_b[m]
+                if odd:                     # odd system: Im w_1..nr
+                    for m in range(1, nr + 1):
+                        for q in range(1, nr + 1):
+                            mat[m - 1, q - 1] = -fm[m] * (sn[g, k, m + q]
+                                                          - sn[g, k, abs(m - q)]) * gq[q]
+                        mat[m - 1, m - 1] += 1.0
+                        rhs[m - 1] = im_b[m]
+                    _solve(mat, rhs, nr)
+                    for m in range(1, nr + 1):
+                        modal += 2.0 * dcr[m] * rhs[m - 1] * im_b[m]
+                out[row] += weight * modal
+        for j in range(start[p], start[p + 1]):
+            out[order[j]] *= -8.0 * pref[g] ** 2 * a
     return out
 
 
@@ -519,7 +553,7 @@ class _few_threads:
     of ms on a loaded machine against ~1 ms for a single model)."""
 
     def __init__(self, rows: int, threshold: int = 16):
-        self.serial = rows < threshold
+        self.serial = rows < threshold and numba.get_num_threads() > 1
         self.saved = None
 
     def __enter__(self):
@@ -570,24 +604,24 @@ def _transforms(keys, amax, settings):
 def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
            per_contrast=False):
     """dZ for rows (radius, sigma_blood) of geometries ``group`` (indices into keys)."""
-    # Bessel functions once per distinct (geometry, radius): the Chebyshev grids of the
-    # series and dataset paths repeat each radius for every contrast
+    # one pair per distinct (geometry, radius): the Chebyshev grids of the series and
+    # dataset paths repeat each radius for every contrast, and the pair's rows share its
+    # Bessel functions
     pairs, brow = np.unique(np.column_stack([group, radius]), axis=0, return_inverse=True)
+    brow = brow.ravel()
+    order = np.argsort(brow, kind="stable")
+    start = np.searchsorted(brow[order], np.arange(len(pairs) + 1))
     ug = pairs[:, 0].astype(np.int64)
-    x = kappa[ug] * pairs[:, 1:2]
-    used = wk[ug] != 0
-    iv = np.ones(x.shape + (settings.modes + 2,))
-    kv = np.ones_like(iv)
-    iv[used], kv[used] = scaled_bessels(settings.modes, x[used])
+    pair_radius = np.ascontiguousarray(pairs[:, 1])
+    x = kappa[ug] * pair_radius[:, None]
     c = lambda z: np.ascontiguousarray(z, dtype=float)
-    e1, e2 = keys[group, 7], keys[group, 8]
-    gap = keys[group, 5] - keys[group, 3] - keys[group, 4]
+    e1, e2 = keys[:, 7], keys[:, 8]
+    gap = keys[ug, 5] - keys[ug, 3] - keys[ug, 4]
     with _few_threads(group.size):
-        return _modal_kernel(np.ascontiguousarray(group, dtype=np.int64), kappa, wk, b, sn,
-                             c(radius), c(sigma_blood), c(keys[group, 2]), c(e1 + 0.5 * e2),
-                             c(0.5 * e2), c(pref[group]), iv, kv,
-                             np.ascontiguousarray(brow.ravel(), dtype=np.int64), settings.modes,
-                             bool(per_contrast), mode_count(radius, gap, settings))
+        return _modal_kernel(ug, pair_radius, mode_count(pair_radius, gap, settings), start,
+                             order, kappa, wk, b, sn, special.k0e(x), special.k1e(x),
+                             c(sigma_blood), c(keys[:, 2]), c(e1 + 0.5 * e2), c(0.5 * e2),
+                             c(pref), settings.modes, bool(per_contrast))
 
 
 def _rows_effect(v, settings, sigma_override=None, interaction=True):
@@ -645,14 +679,20 @@ def saturated_effect(params: LayeredWrist | None = None, *,
     return float(out) if out.ndim == 0 else out
 
 
+_LAYERED = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness", "fat_thickness",
+            "e1", "e2")
+
+
 def layered_impedance(params: LayeredWrist):
-    """Z without the artery (ohm), the exact layered Hankel transform of analytic.layered."""
+    """Z without the artery (ohm), the exact layered Hankel transform of analytic.layered,
+    computed once per distinct layered geometry (a radius or conductivity sweep has one)."""
     flat = params.flat()
-    g1, g2 = reflection_coefficients(flat["sigma_skin"], flat["sigma_fat"], flat["sigma_muscle"])
-    rho = np.column_stack([flat["e1"], flat["e1"] + flat["e2"]])
-    phi = primary_unit_potential(flat["sigma_skin"], g1, g2, flat["skin_thickness"],
-                                 flat["fat_thickness"], rho)
-    out = (2.0 * (phi[:, 0] - phi[:, 1])).reshape(params.shape)
+    keys, where = np.unique(np.column_stack([flat[k] for k in _LAYERED]), axis=0,
+                            return_inverse=True)
+    ss, sf, sm, s1, d2, e1, e2 = keys.T
+    g1, g2 = reflection_coefficients(ss, sf, sm)
+    phi = primary_unit_potential(ss, g1, g2, s1, d2, np.column_stack([e1, e1 + e2]))
+    out = (2.0 * (phi[:, 0] - phi[:, 1]))[where.ravel()].reshape(params.shape)
     return float(out) if out.ndim == 0 else out
 
 
