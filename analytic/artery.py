@@ -293,9 +293,9 @@ def scaled_bessels(n_max, x):
     """ive(n, x), kve(n, x) for n = 0..n_max + 1 (last axis), x > 0.
 
     K by forward recurrence from scipy's k0e, k1e (stable); I from the ratios
-    r_n = I_{n+1}/I_n, by the backward recurrence r_n = 1/(2(n+1)/x + r_{n+1}) started above
-    both n_max and x (stable: from n_max + 8 + 1.5 x the ratios agree to 1 ulp with a start at
-    400, 1e-6 <= x <= 40), and the Wronskian I_n K_{n+1} + I_{n+1} K_n = 1/x, which gives
+    r_n = I_{n+1}/I_n, by the backward recurrence (Miller's, stable) started above both n_max
+    and x (from n_max + 8 + 1.5 x the ratios agree to 1 ulp with a start at 400,
+    1e-6 <= x <= 40), and the Wronskian I_n K_{n+1} + I_{n+1} K_n = 1/x, which gives
     ive_0 = 1/(x (kve_1 + r_0 kve_0)): two scipy evaluations instead of four."""
     x = np.asarray(x, float)
     flat = np.ascontiguousarray(x.ravel())
@@ -305,19 +305,27 @@ def scaled_bessels(n_max, x):
 
 @njit(cache=True)
 def _bessel_point(x, k0, k1, n_max, iv, kv):
-    """scaled_bessels at one x into iv[:n_max + 2], kv[:n_max + 2] (k0, k1: k0e(x), k1e(x))."""
+    """scaled_bessels at one x into iv[:n_max + 2], kv[:n_max + 2] (k0, k1: k0e(x), k1e(x)).
+
+    I by Miller's backward recurrence f_{n-1} = (2n/x) f_n + f_{n+1} (f proportional to I_n,
+    rescaled against overflow), normalised by the Wronskian: one division per point."""
     kv[0], kv[1] = k0, k1
+    two_x = 2.0 / x
     for n in range(1, n_max + 1):
-        kv[n + 1] = kv[n - 1] + (2.0 * n / x) * kv[n]
-    ratio = 0.0
-    for n in range(n_max + 8 + int(1.5 * x), n_max, -1):
-        ratio = 1.0 / (2.0 * (n + 1) / x + ratio)
-    for n in range(n_max, -1, -1):                 # iv[n + 1] holds r_n for now
-        ratio = 1.0 / (2.0 * (n + 1) / x + ratio)
-        iv[n + 1] = ratio
-    iv[0] = 1.0 / (x * (kv[1] + iv[1] * kv[0]))
-    for n in range(n_max + 1):
-        iv[n + 1] *= iv[n]
+        kv[n + 1] = kv[n - 1] + (n * two_x) * kv[n]
+    f_up, f = 0.0, 1e-300
+    for n in range(n_max + 9 + int(1.5 * x), 0, -1):
+        f_up, f = f, (n * two_x) * f + f_up        # f_{n-1} from f_n, f_{n+1}
+        if n <= n_max + 2:
+            iv[n - 1] = f
+        if f > 1e250:
+            f_up *= 1e-250
+            f *= 1e-250
+            for q in range(max(n - 1, 0), n_max + 2):
+                iv[q] *= 1e-250
+    norm = 1.0 / (x * (iv[0] * kv[1] + iv[1] * kv[0]))
+    for n in range(n_max + 2):
+        iv[n] *= norm
 
 
 @njit(cache=True)
@@ -452,13 +460,14 @@ def _solve(mat, rhs, size):
 
 
 @njit(cache=True, parallel=True)
-def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, b, sn, k0, k1,
-                  sb, sm, L, half, pref, n_max, per_contrast):
+def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, weight, b, sn,
+                  k0, k1, sb, sm, pref, n_max, per_contrast):
     """dZ per row: the cylinder factors, the real interaction system and the kappa sum.
 
     Pair p (a distinct geometry pair_geo[p] and radius pair_radius[p], orders |n| <=
     pair_modes[p]) owns the rows order[start[p]:start[p + 1]] (one per sigma_b = sb[row]);
-    the Bessel functions of x = kappa a (k0, k1: k0e, k1e at x) are shared by its rows.
+    the Bessel functions of x = kappa a (k0, k1: k0e, k1e at x) are shared by its rows;
+    ``weight``: the kappa rule's weights times kappa sin(kappa L) sin(kappa e2/2).
     ``per_contrast``: dZ / (sigma_b - sigma_m) instead (finite at zero contrast).
 
     The system w_m - sum_n F_m S_|m+n| G_n w_n = beta_m, n, m = -N..N (F_m = e^{2x} ive_m,
@@ -476,12 +485,14 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, b,
         nr = pair_modes[p]
         iv = np.empty(n_max + 2)
         kv = np.empty(n_max + 2)
-        ratio = np.empty(m_size)            # I_n' / I_n
+        ip = np.empty(m_size)               # ive_n'
         ipk = np.empty(m_size)              # ive_n' kve_n
         ikq = np.empty(m_size)              # -ive_n kve_n'
-        fm = np.empty(m_size)
+        dfac = np.empty(m_size)             # sigma_m I_n' / (x I_n)
         re_b = np.empty(m_size)
         im_b = np.empty(m_size)
+        even = np.empty((m_size, m_size))   # the systems' matrices without G_n
+        odd = np.empty((m_size, m_size))
         gq = np.empty(m_size)
         dcr = np.empty(m_size)
         mat = np.empty((m_size, m_size))
@@ -494,55 +505,56 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, b,
             x = kp * a
             _bessel_point(x, k0[p, k], k1[p, k], nr, iv, kv)
             ex = math.exp(x)
-            odd = False
+            has_odd = False
             for n in range(nr + 1):
                 nm1 = 1 if n == 0 else n - 1
-                ip = 0.5 * (iv[nm1] + iv[n + 1])
-                kq = 0.5 * (kv[nm1] + kv[n + 1])
-                ratio[n] = ip / iv[n]
-                ipk[n] = ip * kv[n]
-                ikq[n] = iv[n] * kq
-                fm[n] = ex * ex * iv[n]
+                ip[n] = 0.5 * (iv[nm1] + iv[n + 1])
+                ipk[n] = ip[n] * kv[n]
+                ikq[n] = iv[n] * 0.5 * (kv[nm1] + kv[n + 1])
+                dfac[n] = sm_g * ip[n] / (x * iv[n])
                 beta = iv[n] * ex * b[g, k, n_max + n]
                 re_b[n] = beta.real
                 im_b[n] = beta.imag
-                odd = odd or beta.imag != 0.0
-            weight = wk[g, k] * kp * math.sin(kp * L[g]) * math.sin(kp * half[g])
+                has_odd = has_odd or beta.imag != 0.0
+            for m in range(nr + 1):
+                fm = -ex * ex * iv[m]
+                even[m, 0] = fm * sn[g, k, m]
+                for q in range(1, nr + 1):
+                    even[m, q] = fm * (sn[g, k, m + q] + sn[g, k, abs(m - q)])
+                    odd[m, q] = fm * (sn[g, k, m + q] - sn[g, k, abs(m - q)])
             for j in range(start[p], start[p + 1]):
                 row = order[j]
                 sbr = sb[row]
-                perfect = math.isinf(sbr)
-                for n in range(nr + 1):
-                    if perfect:
-                        dcr[n] = sm_g / (x * ipk[n]) * ratio[n]
+                if math.isinf(sbr):
+                    for n in range(nr + 1):
+                        dcr[n] = dfac[n] / ipk[n]
                         gq[n] = -1.0 / kv[n]
-                    else:
-                        den = sbr * ipk[n] + sm_g * ikq[n]
-                        contrast = 1.0 if per_contrast else sbr - sm_g
-                        dcr[n] = contrast * sm_g / (x * den) * ratio[n]
-                        gq[n] = -(sbr - sm_g) * ipk[n] / den / kv[n]
+                else:
+                    contrast = 1.0 if per_contrast else sbr - sm_g
+                    for n in range(nr + 1):
+                        inv = 1.0 / (sbr * ipk[n] + sm_g * ikq[n])
+                        dcr[n] = contrast * dfac[n] * inv
+                        gq[n] = -(sbr - sm_g) * ip[n] * inv           # (C_n - 1) / kve_n
                 # even system: Re w_0..nr
                 for m in range(nr + 1):
-                    mat[m, 0] = -fm[m] * sn[g, k, m] * gq[0]
-                    for q in range(1, nr + 1):
-                        mat[m, q] = -fm[m] * (sn[g, k, m + q] + sn[g, k, abs(m - q)]) * gq[q]
+                    for q in range(nr + 1):
+                        mat[m, q] = even[m, q] * gq[q]
                     mat[m, m] += 1.0
                     rhs[m] = re_b[m]
                 _solve(mat, rhs, nr + 1)
                 modal = dcr[0] * rhs[0] * re_b[0]
                 for m in range(1, nr + 1):
                     modal += 2.0 * dcr[m] * rhs[m] * re_b[m]
-                if odd:                     # odd system: Im w_1..nr
+                if has_odd:                 # odd system: Im w_1..nr
                     for m in range(1, nr + 1):
                         for q in range(1, nr + 1):
-                            mat[m - 1, q - 1] = -fm[m] * (sn[g, k, m + q]
-                                                          - sn[g, k, abs(m - q)]) * gq[q]
+                            mat[m - 1, q - 1] = odd[m, q] * gq[q]
                         mat[m - 1, m - 1] += 1.0
                         rhs[m - 1] = im_b[m]
                     _solve(mat, rhs, nr)
                     for m in range(1, nr + 1):
                         modal += 2.0 * dcr[m] * rhs[m - 1] * im_b[m]
-                out[row] += weight * modal
+                out[row] += weight[g, k] * modal
         for j in range(start[p], start[p + 1]):
             out[order[j]] *= -8.0 * pref[g] ** 2 * a
     return out
@@ -615,13 +627,14 @@ def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
     pair_radius = np.ascontiguousarray(pairs[:, 1])
     x = kappa[ug] * pair_radius[:, None]
     c = lambda z: np.ascontiguousarray(z, dtype=float)
-    e1, e2 = keys[:, 7], keys[:, 8]
+    e1, e2 = keys[:, 7:8], keys[:, 8:9]
+    weight = wk * kappa * np.sin(kappa * (e1 + 0.5 * e2)) * np.sin(kappa * (0.5 * e2))
     gap = keys[ug, 5] - keys[ug, 3] - keys[ug, 4]
     with _few_threads(group.size):
         return _modal_kernel(ug, pair_radius, mode_count(pair_radius, gap, settings), start,
-                             order, kappa, wk, b, sn, special.k0e(x), special.k1e(x),
-                             c(sigma_blood), c(keys[:, 2]), c(e1 + 0.5 * e2), c(0.5 * e2),
-                             c(pref), settings.modes, bool(per_contrast))
+                             order, kappa, wk, weight, b, sn, special.k0e(x), special.k1e(x),
+                             c(sigma_blood), c(keys[:, 2]), c(pref), settings.modes,
+                             bool(per_contrast))
 
 
 def _rows_effect(v, settings, sigma_override=None, interaction=True):
