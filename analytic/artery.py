@@ -83,6 +83,7 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -414,16 +415,20 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
     return b_out, s_out
 
 
+@lru_cache(maxsize=16)
 def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The positive half of the n-point Gauss-Legendre rule on [-1, 1] (nodes, weights), an
-    odd rule's middle node last with half its weight (for _transforms_kernel)."""
+    odd rule's middle node last with half its weight (for _transforms_kernel; read-only)."""
     x, w = gauss_legendre(n)
     keep = x > 1e-14
     nodes, weights = list(x[keep]), list(w[keep])
     if n % 2:
         nodes.append(0.0)
         weights.append(0.5 * float(w[n // 2]))
-    return np.array(nodes), np.array(weights)
+    nodes, weights = np.array(nodes), np.array(weights)
+    nodes.setflags(write=False)
+    weights.setflags(write=False)
+    return nodes, weights
 
 
 @njit(cache=True)
@@ -613,14 +618,28 @@ def _transforms(keys, amax, settings):
     return kappa, wk, b, sn, pref
 
 
+def _distinct_rows(table):
+    """(distinct rows of the 2-D ``table`` in lexicographic order, each row's index into
+    them): np.unique(table, axis=0, return_inverse=True) without its structured-dtype
+    sort, and nothing to sort when all rows are equal (one model, a sweep of one geometry)."""
+    n = len(table)
+    if n == 1 or not np.any(table[1:] != table[0]):
+        return table[:1], np.zeros(n, np.int64)
+    order = np.lexsort(table.T[::-1])
+    ranked = table[order]
+    new = np.concatenate([[True], np.any(ranked[1:] != ranked[:-1], axis=1)])
+    where = np.empty(n, np.int64)
+    where[order] = np.cumsum(new) - 1
+    return ranked[new], where
+
+
 def _modal(group, kappa, wk, b, sn, pref, keys, radius, sigma_blood, settings,
            per_contrast=False):
     """dZ for rows (radius, sigma_blood) of geometries ``group`` (indices into keys)."""
     # one pair per distinct (geometry, radius): the Chebyshev grids of the series and
     # dataset paths repeat each radius for every contrast, and the pair's rows share its
     # Bessel functions
-    pairs, brow = np.unique(np.column_stack([group, radius]), axis=0, return_inverse=True)
-    brow = brow.ravel()
+    pairs, brow = _distinct_rows(np.column_stack([group, radius]))
     order = np.argsort(brow, kind="stable")
     start = np.searchsorted(brow[order], np.arange(len(pairs) + 1))
     ug = pairs[:, 0].astype(np.int64)
@@ -644,8 +663,7 @@ def _rows_effect(v, settings, sigma_override=None, interaction=True):
         return _rows_effect_numpy(v, settings, sigma_override, interaction)
     sb = v["sigma_blood"] if sigma_override is None else sigma_override
     geometry = np.column_stack([v[k] for k in _GEOMETRY])
-    keys, group = np.unique(geometry, axis=0, return_inverse=True)
-    group = group.ravel()
+    keys, group = _distinct_rows(geometry)
     amax = np.zeros(len(keys))
     np.maximum.at(amax, group, v["artery_radius"])
     kappa, wk, b, sn, pref = _transforms(keys, amax, settings)
@@ -653,13 +671,30 @@ def _rows_effect(v, settings, sigma_override=None, interaction=True):
                   np.asarray(sb, float), settings)
 
 
-def _with_artery(params: LayeredWrist | None, overrides: dict):
-    """(params with ``overrides``, its flat fields, the rows that have an artery)."""
+def _with_overrides(params: LayeredWrist | None, overrides: dict):
+    """(params with ``overrides``, its flat fields)."""
     params = params or LayeredWrist.nominal()
     if overrides:
         params = params.replace(**overrides)
-    flat = params.flat()
-    return params, flat, np.flatnonzero(flat["artery_radius"] > 0)
+    return params, params.flat()
+
+
+def _effect_rows(flat, settings, interaction=True, sigma_override=None):
+    """dZ (ohm) of every row of the flat fields (0 where there is no artery)."""
+    rows = np.flatnonzero(flat["artery_radius"] > 0)
+    out = np.zeros(flat["e1"].size)
+    step = settings.chunk_rows if settings.compiled and interaction else 32
+    for s in range(0, rows.size, step):
+        r = rows[s:s + step]
+        out[r] = _rows_effect({k: val[r] for k, val in flat.items()}, settings,
+                              None if sigma_override is None else np.full(r.size, sigma_override),
+                              interaction)
+    return out
+
+
+def _result(values, shape):
+    values = values.reshape(shape)
+    return float(values) if values.ndim == 0 else values
 
 
 def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySettings = DEFAULT_ARTERY,
@@ -669,53 +704,41 @@ def artery_effect(params: LayeredWrist | None = None, *, settings: ArterySetting
     Same API and broadcasting as ``analytic.layered.tetrapolar_impedance``.
     ``interaction=False`` drops the cylinder's interaction with the layers (step 4).
     """
-    params, flat, rows = _with_artery(params, overrides)
-    out = np.zeros(flat["e1"].size)
-    step = settings.chunk_rows if settings.compiled and interaction else 32
-    for s in range(0, rows.size, step):
-        r = rows[s:s + step]
-        out[r] = _rows_effect({k: val[r] for k, val in flat.items()}, settings,
-                              interaction=interaction)
-    out = out.reshape(params.shape)
-    return float(out) if out.ndim == 0 else out
+    params, flat = _with_overrides(params, overrides)
+    return _result(_effect_rows(flat, settings, interaction), params.shape)
 
 
 def saturated_effect(params: LayeredWrist | None = None, *,
                      settings: ArterySettings = DEFAULT_ARTERY, **overrides):
     """dZ of a perfectly conducting artery (sigma_b -> inf), the bound of the saturation."""
-    params, flat, rows = _with_artery(params, overrides)
-    out = np.zeros(flat["e1"].size)
-    if rows.size:
-        v = {k: val[rows] for k, val in flat.items()}
-        out[rows] = _rows_effect(v, settings, sigma_override=np.full(rows.size, np.inf))
-    out = out.reshape(params.shape)
-    return float(out) if out.ndim == 0 else out
+    params, flat = _with_overrides(params, overrides)
+    return _result(_effect_rows(flat, settings, sigma_override=np.inf), params.shape)
 
 
 _LAYERED = ("sigma_skin", "sigma_fat", "sigma_muscle", "skin_thickness", "fat_thickness",
             "e1", "e2")
 
 
-def layered_impedance(params: LayeredWrist):
-    """Z without the artery (ohm), the exact layered Hankel transform of analytic.layered,
-    computed once per distinct layered geometry (a radius or conductivity sweep has one)."""
-    flat = params.flat()
-    keys, where = np.unique(np.column_stack([flat[k] for k in _LAYERED]), axis=0,
-                            return_inverse=True)
-    ss, sf, sm, s1, d2, e1, e2 = keys.T
+def _layered_rows(flat):
+    """Z without the artery (ohm) of every row of the flat fields, computed once per
+    distinct layered geometry (a radius or conductivity sweep has one)."""
+    keys, where = _distinct_rows(np.column_stack([flat[k] for k in _LAYERED]))
+    ss, sf, sm, s1, d2, e1, e2 = (np.ascontiguousarray(c) for c in keys.T)
     g1, g2 = reflection_coefficients(ss, sf, sm)
     phi = primary_unit_potential(ss, g1, g2, s1, d2, np.column_stack([e1, e1 + e2]))
-    out = (2.0 * (phi[:, 0] - phi[:, 1]))[where.ravel()].reshape(params.shape)
-    return float(out) if out.ndim == 0 else out
+    return (2.0 * (phi[:, 0] - phi[:, 1]))[where]
+
+
+def layered_impedance(params: LayeredWrist):
+    """Z without the artery (ohm), the exact layered Hankel transform of analytic.layered."""
+    return _result(_layered_rows(params.flat()), params.shape)
 
 
 def tetrapolar_impedance(params: LayeredWrist | None = None, *,
                          settings: ArterySettings = DEFAULT_ARTERY, **overrides):
     """Z = layered Z + corrected artery effect (ohm); API of analytic.layered's."""
-    params = params or LayeredWrist.nominal()
-    if overrides:
-        params = params.replace(**overrides)
-    return layered_impedance(params) + artery_effect(params, settings=settings)
+    params, flat = _with_overrides(params, overrides)
+    return _result(_layered_rows(flat) + _effect_rows(flat, settings), params.shape)
 
 
 # ---------------------------------------------------------------------------------------
@@ -755,8 +778,7 @@ class CorrectedArterySeries:
         self.params, self.tolerance, self.settings = params, tolerance, settings
         v = {k: float(np.asarray(getattr(params, k))) for k in params.flat()}
         self._v = v
-        geo = params.replace(artery_radius=0.0, sigma_blood=v["sigma_muscle"])
-        self.layered_impedance = float(layered_impedance(geo))
+        self.layered_impedance = float(_layered_rows({k: np.array([v[k]]) for k in _LAYERED})[0])
         #: largest radius that keeps the artery in the muscle
         self.max_radius = v["artery_depth"] - v["skin_thickness"] - v["fat_thickness"]
         self._keys = np.array([[v[k] for k in _GEOMETRY]])
