@@ -91,7 +91,7 @@ from numba import njit, prange
 from scipy import special
 
 from .layered import (primary_unit_potential, reflection_coefficients, transmission_kernel)
-from .parameters import LayeredWrist
+from .parameters import FIELD_NAMES, LayeredWrist
 from .quadrature import composite_rule, gauss_legendre
 
 
@@ -343,7 +343,8 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
                        s_near, sw_near, f_nodes, f_weights, far_c, decades, ngeo):
     """Per geometry g and node kappa[g, k]: b_n = a_n / i^n (n = -n_max..n_max) and the image
     sums S_N (N = 0..2 n_max), the parts that do not depend on the radius or sigma_b; only
-    |n| <= ngeo[g] (N <= 2 ngeo[g]) are computed, the rest stay zero.
+    |n| <= ngeo[g] (N <= 2 ngeo[g]) are computed, the rest stay zero.  b_{-n} = conj(b_n)
+    (D(conj u) = conj D(u)); without an offset the integrand is real (real arithmetic).
 
     The rules are symmetric Gauss-Legendre rules on [-T, T] given by their positive halves
     (nodes, weights; an odd rule's middle node t = 0 is the last entry with its weight
@@ -357,16 +358,20 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
         rho0 = math.hypot(h[g], d[g])
         phi = -math.atan2(d[g], h[g])
         cphi, sphi = math.cos(phi), math.sin(phi)
+        real = sphi == 0.0                 # no offset: u, and the integrand, are real
         gap = h[g] - s1[g] - d2[g]
         a1, a2 = g1[g], g2[g]
         a12 = a1 * a2
         ng = ngeo[g]
-        off = n_max - ng
+        phase = np.empty(ng + 1, np.complex128)
+        for n in range(ng + 1):
+            phase[n] = cmath.exp(complex(0.0, -n * phi))
         for k in range(n_k):
             if wk[g, k] == 0.0:
                 continue
             kp = kappa[g, k]
-            # b_n on the shifted contour alpha = t - i phi, t in [-T, T]
+            # b_n, n = 0..ng, on the shifted contour alpha = t - i phi, t in [-T, T];
+            # b_{-n} = conj(b_n)
             c = kp * rho0
             t_nodes, t_weights = (t_near, tw_near) if c < far_c else (f_nodes, f_weights)
             upper = math.acosh(1.0 + decades / c)
@@ -377,20 +382,27 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
                 et = math.exp(t)
                 ie = 1.0 / et
                 ch, sh = 0.5 * (et + ie), 0.5 * (et - ie)
-                u = complex(kp * ch * cphi, -kp * sh * sphi)
-                e1 = cmath.exp(-2.0 * u * s1[g])
-                e2 = cmath.exp(-2.0 * u * d2[g])
-                base = upper * t_weights[j] / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1)
+                if real:
+                    ur = kp * ch * cphi
+                    e1 = math.exp(-2.0 * ur * s1[g])
+                    e2 = math.exp(-2.0 * ur * d2[g])
+                    base = complex(upper * t_weights[j] / (1.0 + a12 * e2 - (a1 + a2 * e2) * e1),
+                                   0.0)
+                else:
+                    u = complex(kp * ch * cphi, -kp * sh * sphi)
+                    ec1 = cmath.exp(-2.0 * u * s1[g])
+                    ec2 = cmath.exp(-2.0 * u * d2[g])
+                    base = upper * t_weights[j] / (1.0 + a12 * ec2 - (a1 + a2 * ec2) * ec1)
                 mirror = base.conjugate() if t > 0.0 else base
-                decay = -c * ch
-                vp = math.exp(decay - ng * t)         # e^{n t}, n = -ng, at +t
-                vn = math.exp(decay + ng * t)         # e^{-n t}, n = -ng, at -t
-                for m in range(off, off + 2 * ng + 1):
-                    b_out[g, k, m] += base * vp + mirror * vn
+                vp = math.exp(-c * ch)                # e^{n t} e^{-c cosh t}, at +t
+                vn = vp                               # e^{-n t} e^{-c cosh t}, at -t
+                for n in range(ng + 1):
+                    b_out[g, k, n_max + n] += base * vp + mirror * vn
                     vp *= et
                     vn *= ie
-            for m in range(off, off + 2 * ng + 1):
-                b_out[g, k, m] *= cmath.exp(complex(0.0, -(m - n_max) * phi))
+            for n in range(ng + 1):
+                b_out[g, k, n_max + n] *= phase[n]
+                b_out[g, k, n_max - n] = b_out[g, k, n_max + n].conjugate()
             # S_N = int_0^T cosh(N t) R(kappa cosh t) e^{-2 kappa gap cosh t} dt (even integrand)
             cs = 2.0 * kp * gap
             s_nodes, s_weights = (s_near, sw_near) if cs < far_c else (f_nodes, f_weights)
@@ -401,17 +413,19 @@ def _transforms_kernel(kappa, wk, g1, g2, s1, d2, h, d, r_mf, r_fs, n_max, t_nea
             for j in range(s_nodes.size):
                 t = upper * s_nodes[j]
                 et = math.exp(t)
-                u = kp * 0.5 * (et + 1.0 / et)
+                ie = 1.0 / et
+                ch = 0.5 * (et + ie)
+                u = kp * ch
                 es = math.exp(-2.0 * u * s1[g])
                 rfsk = (r_fs[g] + es) / (1.0 + r_fs[g] * es)
                 ef = math.exp(-2.0 * u * d2[g]) * rfsk
                 w = 0.5 * upper * s_weights[j] * (r_mf[g] + ef) / (1.0 + r_mf[g] * ef)
-                up = math.exp(-cs * u / kp)
+                up = math.exp(-cs * ch)
                 dn = up
                 for q in range(nn + 1):
                     s_out[g, k, q] += w * (up + dn)
                     up *= et
-                    dn /= et
+                    dn *= ie
     return b_out, s_out
 
 
@@ -768,7 +782,7 @@ class CorrectedArterySeries:
         from .timeseries import _basis, _chebyshev_coefficients_2d, _chebyshev_points
         self._cheb = (_basis, _chebyshev_coefficients_2d, _chebyshev_points)
         params = params or LayeredWrist.nominal()
-        fixed = [k for k in params.flat() if k not in _SERIES_FIELDS
+        fixed = [k for k in FIELD_NAMES if k not in _SERIES_FIELDS
                  and np.ndim(getattr(params, k)) != 0]
         if fixed:
             raise ValueError(f"CorrectedArterySeries takes one geometry: fields {fixed} must "
@@ -776,7 +790,7 @@ class CorrectedArterySeries:
         if not 0 < tolerance < 1e-3:
             raise ValueError(f"tolerance = {tolerance:g} is outside the allowed range (0, 1e-3)")
         self.params, self.tolerance, self.settings = params, tolerance, settings
-        v = {k: float(np.asarray(getattr(params, k))) for k in params.flat()}
+        v = {k: float(np.asarray(getattr(params, k))) for k in FIELD_NAMES}
         self._v = v
         self.layered_impedance = float(_layered_rows({k: np.array([v[k]]) for k in _LAYERED})[0])
         #: largest radius that keeps the artery in the muscle
