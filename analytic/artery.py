@@ -229,16 +229,30 @@ def k_rule(scale, ratio, settings=DEFAULT_ARTERY):
     Rows with fewer panels are padded with zero-weight nodes at x = ``k_xmax``."""
     scale = np.asarray(scale, float).ravel()
     ratio = np.broadcast_to(np.asarray(ratio, float), scale.shape)
-    cap = settings.k_panel_phase / ratio
-    # the panel edges of every row at once: row i stops growing once it reaches k_xmax
-    edges = [np.full(scale.shape, e) for e in settings.k_near_edges]
-    while np.any(edges[-1] < settings.k_xmax):
-        last = edges[-1]
-        width = np.minimum(cap, settings.k_panel_width * (1.0 + settings.k_panel_growth * last))
-        edges.append(np.where(last < settings.k_xmax,
-                              np.minimum(last + width, settings.k_xmax), last))
-    x, w = composite_rule(np.stack(edges, axis=-1), settings.k_nodes)
-    return x / scale[:, None], w / scale[:, None]
+    distinct, where = np.unique(ratio, return_inverse=True)
+    edges = _panel_edges(distinct, np.asarray(settings.k_near_edges, float),
+                         settings.k_panel_width, settings.k_panel_growth,
+                         settings.k_panel_phase, settings.k_xmax)
+    x, w = composite_rule(edges, settings.k_nodes)
+    return x[where] / scale[:, None], w[where] / scale[:, None]
+
+
+@njit(cache=True)
+def _panel_edges(ratio, near, width, growth, phase, xmax):
+    """k_rule's panel edges in x, one row per ``ratio``, padded with ``xmax``."""
+    rows = []
+    for q in ratio:
+        edges = list(near)
+        cap = phase / q
+        while edges[-1] < xmax:
+            step = min(cap, width * (1.0 + growth * edges[-1]))
+            edges.append(min(edges[-1] + step, xmax))
+        rows.append(edges)
+    size = max([len(e) for e in rows])
+    out = np.full((len(rows), size), xmax)
+    for i, e in enumerate(rows):
+        out[i, :len(e)] = np.array(e)
+    return out
 
 
 # ---------------------------------------------------------------------------------------
