@@ -459,7 +459,7 @@ def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
     return nodes, weights
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve(mat, rhs, size):
     """Solve mat[:size, :size] y = rhs[:size] in place (rhs becomes y): Gaussian elimination
     with partial pivoting."""
@@ -490,6 +490,24 @@ def _solve(mat, rhs, size):
         for q in range(col + 1, size):
             acc -= mat[col, q] * rhs[q]
         rhs[col] = acc / mat[col, col]
+
+
+@njit(cache=True, inline="always")
+def _solve_small(mat, rhs, size):
+    """_solve with the sizes the angular orders give (3-7) as constants: the compiler unrolls
+    the loops (twice as fast as the general loop for 4 x 4)."""
+    if size == 3:
+        _solve(mat, rhs, 3)
+    elif size == 4:
+        _solve(mat, rhs, 4)
+    elif size == 5:
+        _solve(mat, rhs, 5)
+    elif size == 6:
+        _solve(mat, rhs, 6)
+    elif size == 7:
+        _solve(mat, rhs, 7)
+    else:
+        _solve(mat, rhs, size)
 
 
 @njit(cache=True, parallel=True)
@@ -574,7 +592,7 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, we
                         mat[m, q] = even[m, q] * gq[q]
                     mat[m, m] += 1.0
                     rhs[m] = re_b[m]
-                _solve(mat, rhs, nr + 1)
+                _solve_small(mat, rhs, nr + 1)
                 modal = dcr[0] * rhs[0] * re_b[0]
                 for m in range(1, nr + 1):
                     modal += 2.0 * dcr[m] * rhs[m] * re_b[m]
@@ -584,7 +602,7 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, we
                             mat[m - 1, q - 1] = odd[m, q] * gq[q]
                         mat[m - 1, m - 1] += 1.0
                         rhs[m - 1] = im_b[m]
-                    _solve(mat, rhs, nr)
+                    _solve_small(mat, rhs, nr)
                     for m in range(1, nr + 1):
                         modal += 2.0 * dcr[m] * rhs[m - 1] * im_b[m]
                 out[row] += weight[g, k] * modal
