@@ -4,8 +4,8 @@
   electrode system's matrix is affine in them, A = C + sum_t gamma_t T_t (`fem.sweep.
   electrode_terms`), so one greedy reduced basis (`fem.sweep.multi_affine_sweep`) serves all
   points with a handful of full solves, each point certified by its full residual;
-- artery radius and depth: one mesh (of the point whose artery comes closest to the fat) is
-  morphed to each point's anatomy (`phantoms.morph`: one topology, no remeshing noise),
+- artery radius and depth: one mesh (of the point in the middle of the range) is morphed to
+  each point's anatomy (`phantoms.morph`: one topology, no remeshing noise),
   reassembled, and solved from the Galerkin projection on the previous points' solutions,
   preconditioned by the first point's AMG hierarchy;
 - electrode shift: a fresh mesh per point (each point is its own task).
@@ -175,52 +175,63 @@ def _top_depth(anatomy) -> float:
 
 def morph_sweep(points, store) -> None:
     """Artery radius or depth: one mesh morphed to every point (one topology).  The mesh is
-    that of the point whose artery comes closest to the fat (the largest radius, the
-    shallowest depth): morphing away from it stretches the thin muscle layer above the
-    artery instead of squeezing it (squeezing inverted an element of a quick preset mesh at
-    +0.1 mm of radius, with one element across the 0.55 mm layer).  Points go in order of
-    their distance from that mesh's; where a morph is too large for the mesh
+    that of the point whose artery top lies nearest the middle of the points' range of top
+    depths, so no point is morphed further than half the range (a mesh built at one end had
+    to morph the whole range, and at default resolution the muscle around a shrinking
+    artery fell below the allowed element quality after ~0.5 mm: a new mesh, and a step in
+    the curve of 0.2-0.6 % of X, larger than the artery's effect between two radii).  Points
+    go in order of their distance from that mesh's; where a morph is too large for the mesh
     (`phantoms.morph.MorphError`), that point is meshed and the points beyond it morph from
     there: ``mesh_segment`` in the result counts these new meshes (a curve may step between
-    segments)."""
+    segments; `studies.report.smoothness` shows it)."""
     from phantoms.morph import MorphError, morph_phantom
     c0 = time.process_time()
     anatomy, resolution = _nominal(points)
     montage = sweeps.point_montage({**points[0], "nominal": True}, anatomy)
     anatomies = [sweeps.point_anatomy(p, anatomy) for p in points]
-    base = min(range(len(points)), key=lambda i: _top_depth(anatomies[i]))
-    phantom = build_phantom(anatomies[base], montage, resolution)
+    tops = np.array([_top_depth(a) for a in anatomies])
+    base = int(np.argmin(np.abs(tops - 0.5 * (tops.min() + tops.max()))))
+    base_phantom = build_phantom(anatomies[base], montage, resolution)
     config, order = points[0]["config"], int(points[0]["order"])
-    cs = ConfigurationSystem(phantom, config, order)
-    coeff = cs.coefficients(*sweeps.point_physics(points[0]))
+    base_cs = ConfigurationSystem(base_phantom, config, order)
+    coeff = base_cs.coefficients(*sweeps.point_physics(points[0]))
     shared = (time.process_time() - c0) / len(points)
-    first, previous = None, []
-    key = lambda i: abs(points[i]["value"] - points[base]["value"]) if not (
-        points[i]["nominal"] or points[base]["nominal"]) else abs(
-        _top_depth(anatomies[i]) - _top_depth(anatomies[base]))
+    key = lambda i: abs(tops[i] - tops[base])
+    # each side of the base point is its own chain from the base mesh, so a remesh on one
+    # side never becomes the mesh of the other; the base mesh's AMG hierarchy and solutions
+    # (initial guesses) serve both sides
+    sides = [sorted((i for i in range(len(points)) if tops[i] >= tops[base]), key=key),
+             sorted((i for i in range(len(points)) if tops[i] < tops[base]), key=key)]
+    on_base = {"first": None, "previous": []}
     segment = 0
-    for i in sorted(range(len(points)), key=key):
-        c1 = time.process_time()
-        try:
-            morphed = morph_phantom(phantom, anatomies[i])
-        except MorphError:
-            # the change is too large for this mesh: mesh this point and morph the points
-            # beyond it from there (a new topology: the curve may step here; recorded)
-            phantom = build_phantom(anatomies[i], montage, resolution)
-            cs = ConfigurationSystem(phantom, config, order)
-            morphed, first, previous = morph_phantom(phantom, anatomies[i]), None, []
-            segment += 1
-        moved = bool(morphed.info["morph"]["moved"])
-        cp = ConfigurationSystem(morphed, config, order) if moved else cs
-        x, solver, n_it = _solve(cp, coeff, first, previous)
-        if first is None and solver.method == "amg":
-            first = solver
-        previous.append(x)
-        store.put(points[i], _result(cs.impedance(x), cs, time.process_time() - c1 + shared,
-                                     iterations=n_it, min_quality=morphed.info["min_quality"],
-                                     morphed=moved, mesh_segment=segment,
-                                     max_displacement_mm=morphed.info["morph"].get(
-                                         "max_displacement_mm", 0.0)))
+    for side in sides:
+        phantom, cs = base_phantom, base_cs
+        first, previous = on_base["first"], on_base["previous"]
+        for i in side:
+            c1 = time.process_time()
+            try:
+                morphed = morph_phantom(phantom, anatomies[i])
+            except MorphError:
+                # the change is too large for this mesh: mesh this point and morph the
+                # points beyond it from there (a new topology: the curve may step here)
+                phantom = build_phantom(anatomies[i], montage, resolution)
+                cs = ConfigurationSystem(phantom, config, order)
+                morphed, first, previous = morph_phantom(phantom, anatomies[i]), None, []
+                segment += 1
+            moved = bool(morphed.info["morph"]["moved"])
+            cp = ConfigurationSystem(morphed, config, order) if moved else cs
+            x, solver, n_it = _solve(cp, coeff, first, previous)
+            if first is None and solver.method == "amg":
+                first = solver
+                if phantom is base_phantom:
+                    on_base["first"] = solver
+            previous.append(x)
+            store.put(points[i], _result(cs.impedance(x), cs,
+                                         time.process_time() - c1 + shared, iterations=n_it,
+                                         min_quality=morphed.info["min_quality"],
+                                         morphed=moved, mesh_segment=segment,
+                                         max_displacement_mm=morphed.info["morph"].get(
+                                             "max_displacement_mm", 0.0)))
 
 
 def remesh_point(point, store) -> None:

@@ -339,11 +339,19 @@ def preset_digest(phantom: str) -> str:
     return hashlib.sha256(presets._path(phantom).read_bytes()).hexdigest()[:16]
 
 
+#: version of how a sweep's points are computed, part of the point keys of that sweep (absent:
+#: version 1): bumped when the computation changes its results, so a store never serves
+#: points of the old method.  2: radius and depth morph from the middle of the range.
+METHOD_VERSION = {"artery-radius": 2, "artery-depth": 2}
+
+
 def _points(study: Study, phantom: str, anatomy) -> list[dict]:
     common = {"phantom": phantom, "sweep": study.sweep, "montage": study.montage,
               "config": study.config, "frequency": float(study.frequency),
               "resolution": str(study.resolution), "order": int(study.order),
               "preset_sha256": preset_digest(phantom)}
+    if study.sweep in METHOD_VERSION:
+        common["method_version"] = METHOD_VERSION[study.sweep]
     nominal = {**common, "value": nominal_value(study.sweep, anatomy, study.frequency),
                "nominal": True}
     return [nominal] + [{**common, "value": float(v), "nominal": False} for v in study.values]

@@ -106,6 +106,8 @@ def test_plan_groups_points_by_mesh():
     assert nominal["nominal"] and nominal["value"] == pytest.approx(0.7, abs=0.05)
     assert set(nominal) == {"phantom", "sweep", "value", "nominal", "montage", "config",
                             "frequency", "resolution", "order", "preset_sha256"}
+    radius = plan(study_for_sweep("artery-radius", phantoms=["female-26-bmi22"], quick=True))
+    assert {p["method_version"] for p in radius[0].points} == {2}   # middle-of-range morph
     shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
     assert len(shift) == 4 and all(len(t.points) == 1 for t in shift)
     assert len({t.key for t in shift}) == 4
