@@ -155,21 +155,40 @@ def _fit(x: np.ndarray, y: np.ndarray) -> dict:
     return out
 
 
+def polarisation_factor(sigma_blood: np.ndarray, frequency: float) -> np.ndarray:
+    """(sigma_b - sigma_m) / (sigma_b + sigma_m), sigma_m = muscle's conductivity at
+    ``frequency`` (Gabriel): a cylinder's transverse polarisation, which the artery's effect
+    on Z follows (docs/artery.md); R is linear in it, not in sigma_b."""
+    from phantoms.tissues import admittivity
+    sigma_m = float(admittivity("muscle", float(frequency)).real)
+    return (sigma_blood - sigma_m) / (sigma_blood + sigma_m)
+
+
+def _regressors(ds: xr.Dataset) -> list[tuple[str, np.ndarray]]:
+    sweep = ds.attrs.get("sweep", "")
+    v = ds["value"].values
+    if AXES.get(sweep, ("", 1.0, False))[2]:
+        return [("log10(value)", np.log10(v))]
+    out = [("value", v)]
+    if sweep == "blood-conductivity" and "frequency" in ds.attrs:
+        out.append(("polarisation_factor", polarisation_factor(v, ds.attrs["frequency"])))
+    return out
+
+
 def regression(ds: xr.Dataset) -> list[dict]:
     """Rows of linear fits of R, X, dR% and dX% against the swept value, per phantom and for
-    the mean across phantoms (the frequency sweep is fitted against log10 of the value)."""
+    the mean across phantoms (the frequency sweep is fitted against log10 of the value; the
+    blood-conductivity sweep also against `polarisation_factor`)."""
     sweep = ds.attrs.get("sweep", "")
-    log = AXES.get(sweep, ("", 1.0, False))[2]
-    x = np.log10(ds["value"].values) if log else ds["value"].values
-    regressor = "log10(value)" if log else "value"
     rows = []
-    for q in ("R_ohm", "X_ohm", "dR_percent", "dX_percent"):
-        da = ds[q]
-        series = [(str(ph), da.sel(phantom=ph).values) for ph in ds["phantom"].values]
-        series.append(("mean", da.mean("phantom", skipna=False).values))
-        for ph, y in series:
-            rows.append({"sweep": sweep, "quantity": q, "phantom": ph, "regressor": regressor,
-                         **_fit(x, y)})
+    for regressor, x in _regressors(ds):
+        for q in ("R_ohm", "X_ohm", "dR_percent", "dX_percent"):
+            da = ds[q]
+            series = [(str(ph), da.sel(phantom=ph).values) for ph in ds["phantom"].values]
+            series.append(("mean", da.mean("phantom", skipna=False).values))
+            for ph, y in series:
+                rows.append({"sweep": sweep, "quantity": q, "phantom": ph,
+                             "regressor": regressor, **_fit(x, y)})
     return rows
 
 
@@ -222,7 +241,9 @@ def change_summary(ds: xr.Dataset) -> dict:
 def summary(ds: xr.Dataset) -> dict:
     """The study's headline numbers (summary.json): point counts, effect sizes, the
     mean-curve regressions of R and X, and the smoothness verdict of geometry sweeps."""
-    fits = {row["quantity"]: {k: row[k] for k in ("slope", "r", "r2", "p")}
+    fits = {row["quantity"] + ("" if row["regressor"] in ("value", "log10(value)") else
+                               f" vs {row['regressor']}"):
+            {k: row[k] for k in ("slope", "r", "r2", "p")}
             for row in regression(ds) if row["phantom"] == "mean"
             and row["quantity"] in _MAIN}
     smooth = smoothness(ds)

@@ -117,6 +117,26 @@ def test_smoothness_separates_a_smooth_curve_from_remeshing_steps():
     assert smoothness(ds) == []
 
 
+def test_blood_conductivity_also_fitted_against_the_polarisation_factor():
+    """R = a + b (s - s_m) / (s + s_m) is exactly linear in the polarisation factor and not in
+    s; muscle's conductivity at 50 kHz from Gabriel's model (phantoms.tissues)."""
+    from phantoms.tissues import admittivity
+    s = np.linspace(0.3, 1.1, 25)
+    s_m = admittivity("muscle", 50e3).real
+    f = (s - s_m) / (s + s_m)
+    ds = xr.Dataset({"R_ohm": (("phantom", "value"), [36 - 1.2 * f]),
+                     "X_ohm": (("phantom", "value"), [-29 + 0.1 * f]),
+                     "dR_percent": (("phantom", "value"), [-1.2 * f / 36 * 100]),
+                     "dX_percent": (("phantom", "value"), [0.1 * f / -29 * 100])},
+                    coords={"phantom": ["p"], "value": s},
+                    attrs={"sweep": "blood-conductivity", "frequency": 50e3})
+    rows = {(r["regressor"], r["quantity"], r["phantom"]): r for r in regression(ds)}
+    pol = rows[("polarisation_factor", "R_ohm", "p")]
+    assert pol["slope"] == pytest.approx(-1.2, rel=1e-9) and pol["r"] == pytest.approx(-1)
+    plain = rows[("value", "R_ohm", "p")]
+    assert -0.99 < plain["r"] < -0.9                # the saturation bends the curve in s
+
+
 def test_change_summary_mean_and_sd_of_absolute_changes(tmp_path):
     store, points = synthetic_store(tmp_path)
     ds = collect_points(points, store, "artery-radius")
