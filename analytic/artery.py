@@ -230,29 +230,33 @@ def k_rule(scale, ratio, settings=DEFAULT_ARTERY):
     scale = np.asarray(scale, float).ravel()
     ratio = np.broadcast_to(np.asarray(ratio, float), scale.shape)
     distinct, where = np.unique(ratio, return_inverse=True)
-    edges = _panel_edges(distinct, np.asarray(settings.k_near_edges, float),
-                         settings.k_panel_width, settings.k_panel_growth,
-                         settings.k_panel_phase, settings.k_xmax)
-    x, w = composite_rule(edges, settings.k_nodes)
+    near = np.asarray(settings.k_near_edges, float)
+    # every panel but the last is at least min(cap, k_panel_width) wide
+    narrowest = min(settings.k_panel_phase / distinct.max(), settings.k_panel_width)
+    edges = np.full((distinct.size, near.size + 1 + int(settings.k_xmax / narrowest)),
+                    settings.k_xmax)
+    used = _panel_edges(distinct, near, settings.k_panel_width, settings.k_panel_growth,
+                        settings.k_panel_phase, settings.k_xmax, edges)
+    x, w = composite_rule(edges[:, :used], settings.k_nodes)
     return x[where] / scale[:, None], w[where] / scale[:, None]
 
 
 @njit(cache=True)
-def _panel_edges(ratio, near, width, growth, phase, xmax):
-    """k_rule's panel edges in x, one row per ``ratio``, padded with ``xmax``."""
-    rows = []
-    for q in ratio:
-        edges = list(near)
-        cap = phase / q
-        while edges[-1] < xmax:
-            step = min(cap, width * (1.0 + growth * edges[-1]))
-            edges.append(min(edges[-1] + step, xmax))
-        rows.append(edges)
-    size = max([len(e) for e in rows])
-    out = np.full((len(rows), size), xmax)
-    for i, e in enumerate(rows):
-        out[i, :len(e)] = np.array(e)
-    return out
+def _panel_edges(ratio, near, width, growth, phase, xmax, out):
+    """k_rule's panel edges in x into out[i] for each ``ratio[i]`` (``out`` filled with
+    ``xmax``, wide enough); returns the number of edges of the longest row."""
+    used = 0
+    for i in range(ratio.size):
+        cap = phase / ratio[i]
+        for j in range(near.size):
+            out[i, j] = near[j]
+        j = near.size - 1
+        while out[i, j] < xmax:
+            step = min(cap, width * (1.0 + growth * out[i, j]))
+            out[i, j + 1] = min(out[i, j] + step, xmax)
+            j += 1
+        used = max(used, j + 1)
+    return used
 
 
 # ---------------------------------------------------------------------------------------
@@ -460,9 +464,9 @@ def half_rule(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, inline="always")
-def _solve(mat, rhs, size):
+def _eliminate(mat, rhs, size):
     """Solve mat[:size, :size] y = rhs[:size] in place (rhs becomes y): Gaussian elimination
-    with partial pivoting."""
+    with partial pivoting (inlined where it is called; ``_solve``: called)."""
     for col in range(size):
         piv = col
         best = abs(mat[col, col])
@@ -492,20 +496,21 @@ def _solve(mat, rhs, size):
         rhs[col] = acc / mat[col, col]
 
 
+@njit(cache=True)
+def _solve(mat, rhs, size):
+    """_eliminate, as a function call."""
+    _eliminate(mat, rhs, size)
+
+
 @njit(cache=True, inline="always")
-def _solve_small(mat, rhs, size):
-    """_solve with the sizes the angular orders give (3-7) as constants: the compiler unrolls
-    the loops (twice as fast as the general loop for 4 x 4)."""
-    if size == 3:
-        _solve(mat, rhs, 3)
-    elif size == 4:
-        _solve(mat, rhs, 4)
+def _solve_even(mat, rhs, size):
+    """_solve with the even systems' usual sizes (|n| <= 3 or 4: 4 or 5) as constants: the
+    compiler unrolls the loops (twice as fast as the general loop for 4 x 4; every size
+    unrolled would make the kernel's first compilation minutes long)."""
+    if size == 4:
+        _eliminate(mat, rhs, 4)
     elif size == 5:
-        _solve(mat, rhs, 5)
-    elif size == 6:
-        _solve(mat, rhs, 6)
-    elif size == 7:
-        _solve(mat, rhs, 7)
+        _eliminate(mat, rhs, 5)
     else:
         _solve(mat, rhs, size)
 
@@ -526,11 +531,10 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, we
     conj(b_n): Re w is even and Im w odd, so it splits into an even system for Re w_0..N,
     (S_m G_0, (S_{m+n} + S_|m-n|) G_n), and an odd one for Im w_1..N, (S_{m+n} - S_|m-n|) G_n,
     (void when the artery has no offset: Im beta = 0)."""
-    n_pairs = pair_geo.size
     n_k = kappa.shape[1]
     m_size = n_max + 1
     out = np.zeros(order.size)
-    for p in prange(n_pairs):
+    for p in prange(pair_geo.size):
         g = pair_geo[p]
         a = pair_radius[p]
         nr = pair_modes[p]
@@ -592,7 +596,7 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, we
                         mat[m, q] = even[m, q] * gq[q]
                     mat[m, m] += 1.0
                     rhs[m] = re_b[m]
-                _solve_small(mat, rhs, nr + 1)
+                _solve_even(mat, rhs, nr + 1)
                 modal = dcr[0] * rhs[0] * re_b[0]
                 for m in range(1, nr + 1):
                     modal += 2.0 * dcr[m] * rhs[m] * re_b[m]
@@ -602,7 +606,7 @@ def _modal_kernel(pair_geo, pair_radius, pair_modes, start, order, kappa, wk, we
                             mat[m - 1, q - 1] = odd[m, q] * gq[q]
                         mat[m - 1, m - 1] += 1.0
                         rhs[m - 1] = im_b[m]
-                    _solve_small(mat, rhs, nr)
+                    _solve(mat, rhs, nr)
                     for m in range(1, nr + 1):
                         modal += 2.0 * dcr[m] * rhs[m - 1] * im_b[m]
                 out[row] += weight[g, k] * modal
