@@ -273,12 +273,57 @@ def test_compiled_transforms_match_the_numpy_building_blocks():
     np.testing.assert_allclose(sn[used], ref[used], rtol=1e-10)
 
 
-def test_compiled_kernel_matches_the_numpy_reference(rng):
+@pytest.mark.parametrize("modes", [3, 4, 6])
+def test_compiled_kernel_matches_the_numpy_reference(rng, modes):
+    """The compiled kernel (even and odd real systems, unrolled for sizes 4 and 5) against
+    the numpy reference (the full complex system), offset and centred arteries."""
     from conftest import table1_sample
     models = table1_sample(rng, 6)
-    fast = artery.artery_effect(models, settings=artery.ArterySettings(adaptive_modes=False))
-    slow = artery.artery_effect(models, settings=artery.ArterySettings(compiled=False))
+    models = models.replace(artery_offset=np.where(np.arange(6) < 2, 0.0, models.artery_offset))
+    fast = artery.artery_effect(models, settings=artery.ArterySettings(
+        modes=modes, adaptive_modes=False))
+    slow = artery.artery_effect(models, settings=artery.ArterySettings(
+        modes=modes, compiled=False))
     np.testing.assert_allclose(fast, slow, rtol=1e-7)
+    # the perfect conductor too
+    fast = artery.saturated_effect(models, settings=artery.ArterySettings(
+        modes=modes, adaptive_modes=False))
+    slow = artery._rows_effect_numpy(models.flat(), artery.ArterySettings(modes=modes),
+                                     sigma_override=np.full(6, np.inf))
+    np.testing.assert_allclose(fast, slow, rtol=1e-7)
+
+
+def test_distinct_rows_like_numpy_unique(rng):
+    table = rng.integers(0, 3, (40, 3)).astype(float)
+    for t in (table, table[:1], np.repeat(table[:1], 5, axis=0)):
+        keys, where = artery._distinct_rows(t)
+        ref_keys, ref_where = np.unique(t, axis=0, return_inverse=True)
+        np.testing.assert_array_equal(keys, ref_keys)
+        np.testing.assert_array_equal(where, ref_where.ravel())
+        np.testing.assert_array_equal(keys[where], t)
+
+
+def test_k_rule_panels(rng):
+    """Panels from 0 to k_xmax, widening, each within k_panel_phase of cos(kappa (e1 + e2));
+    rows of one ratio share them; zero-weight padding only."""
+    s = artery.DEFAULT_ARTERY
+    scale = rng.uniform(2e-3, 10e-3, 7)
+    ratio = np.array([1.0, 2.2, 2.2, 4.0, 8.0, 1.0, 3.3])
+    kappa, wk = artery.k_rule(scale, ratio, s)
+    x_gl, w_gl = np.polynomial.legendre.leggauss(s.k_nodes)
+    for i in range(scale.size):
+        used = wk[i] > 0
+        x = kappa[i, used] * scale[i]
+        # the rule integrates e^{-x} on [0, k_xmax] exactly enough
+        assert np.sum(wk[i] * scale[i] * np.exp(-kappa[i] * scale[i])) == pytest.approx(
+            1.0 - np.exp(-s.k_xmax), rel=1e-13)
+        assert x.min() > 0 and x.max() < s.k_xmax and np.all(np.diff(x) > 0)
+        panels = x.reshape(-1, s.k_nodes)
+        lo = panels[:, 0] - (panels[:, 1] - panels[:, 0]) * (1 + x_gl[0]) / (x_gl[1] - x_gl[0])
+        width = (panels[:, -1] - panels[:, 0]) / (x_gl[-1] - x_gl[0])
+        assert np.all(width * ratio[i] <= s.k_panel_phase * (1 + 1e-12))
+        assert lo[0] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(kappa[1] * scale[1], kappa[2] * scale[2], rtol=1e-15)
 
 
 def test_numerical_convergence(rng):
