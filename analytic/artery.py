@@ -75,8 +75,13 @@ longer than ``k_panel_phase`` of cos(kappa (e1 + e2)); the alpha/t integrals by
 Gauss-Legendre on [-T, T] ([0, T] for S_N) with T where e^{-c cosh t + N t} has fallen by
 e^{-t_decades}; angular orders |n| <= ``mode_count`` (3-6, from the image's reach
 a / (2 Dm - a)).  Measured truncation: ~3e-5 of dZ over Table 1.  Compiled kernels: ``_transforms_kernel``
-(a_n, S_N; geometry only, shared by the rows of a radius or conductivity sweep) and
-``_modal_kernel``; ``ArterySettings(compiled=False)`` runs the numpy reference code.
+(a_n, S_N; geometry only, shared by the rows of a radius or conductivity sweep; b_n for
+n >= 0 only, b_{-n} = conj(b_n), real arithmetic without an offset) and ``_modal_kernel``
+(one pass per distinct (geometry, radius), whose rows, one per sigma_b, share the Bessel
+functions; the (2N+1)-square system split exactly into its even part for Re w_0..N and odd
+part for Im w_1..N, the usual even sizes 4 and 5 solved by unrolled elimination);
+``ArterySettings(compiled=False)`` runs the numpy reference code.  The layered Z is
+computed once per distinct layered geometry (one for a radius or conductivity sweep).
 """
 from __future__ import annotations
 
