@@ -8,7 +8,8 @@ centre for a new radius, a translation for a new depth; the venae comitantes tra
 with their artery).  The displacement is extended into the muscle by a harmonic (Laplace)
 extension on the tetrahedra, stiffened by 1/volume so that small elements move rigidly,
 with every other interface and the skin fixed; nodes on the cut ends slide in their plane.
-Then the elements are checked: an inverted one, or a quality below ``min_quality``, raises
+Then the elements are checked: an inverted one, or one whose quality falls below
+``min_quality`` (for an element already below it: below half its own quality), raises
 `MorphError` (the change is too large for this mesh: remesh, or morph from a closer mesh).
 
 The morphed equal-area polygon keeps its side count, so its area is exactly pi r^2 of the
@@ -25,7 +26,8 @@ import scipy.sparse as sp
 
 from .anatomy import MM, WristAnatomy
 
-#: default smallest allowed element quality (normalised radius ratio) after a morph
+#: default smallest allowed element quality (normalised radius ratio) after a morph (an
+#: absolute floor would refuse every morph of a mesh with one sliver anywhere)
 MIN_QUALITY = 0.01
 
 
@@ -152,13 +154,18 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     new_p[1:] += disp.T
     v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
-    quality = tet_quality(new_p, mesh.t)
+    q_old, quality = tet_quality(p, mesh.t), tet_quality(new_p, mesh.t)
     q_min = float(quality.min())
+    # an element that met min_quality must still meet it; one that was already below it
+    # (gmsh leaves a few slivers anywhere in the mesh) may lose at most half its quality
+    floor = np.where(q_old >= min_quality, min_quality, 0.5 * q_old)
+    degraded = int(np.count_nonzero(quality < floor))
     moved = sorted(changed)
-    if inverted or q_min < min_quality:
+    if inverted or degraded:
         raise MorphError(f"morph of {', '.join(moved)} is too large for this mesh: "
-                         f"{inverted} inverted elements, min quality {q_min:.3g} (allowed "
-                         f">= {min_quality:g}; the mesh had {float(tet_quality(p, mesh.t).min()):.3g}); "
+                         f"{inverted} inverted elements, {degraded} below the allowed quality "
+                         f"(>= {min_quality:g}, or half its own for an element already below "
+                         f"that; min quality {q_min:.3g}, the mesh had {float(q_old.min()):.3g}); "
                          f"mesh the new anatomy instead, or morph from a closer one")
     new_mesh = _moved_mesh(mesh, new_p)
     tmesh = TissueMesh(new_mesh, tm.tissue_names, tm.tissue, dict(tm.electrodes), tm.outer,

@@ -81,6 +81,29 @@ def test_morph_guards(phantom):
         morph_phantom(phantom, dataclasses.replace(a, fat_thickness=1.2 * MM))
 
 
+def test_morph_tolerates_slivers_it_does_not_degrade(phantom):
+    """Elements already below min_quality away from the artery do not refuse a small morph
+    (an absolute floor on the whole mesh refused every morph of a default-resolution preset
+    mesh with one sliver: four new meshes and steps in its radius curve), while an element
+    that met the floor may not fall below it."""
+    from phantoms.wrist import tet_quality
+    mesh = phantom.tmesh.mesh
+    q = tet_quality(mesh.p, mesh.t)
+    radius = phantom.anatomy.artery("radial_artery").radius
+    target = with_radial_artery(phantom.anatomy, radius=1.02 * radius)
+    q_free = tet_quality(morph_phantom(phantom, target, min_quality=0.0).tmesh.mesh.p, mesh.t)
+    changed = np.abs(q_free - q) > 1e-9
+    floor = 0.99 * q_free[changed].min()        # every element the morph touches stays above
+    assert q.min() < floor                       # ... but the mesh has slivers below it
+    m = morph_phantom(phantom, target, min_quality=floor)
+    assert m.info["min_quality"] == pytest.approx(q.min(), rel=1e-12)
+    # a floor that a degraded element met before the morph and not after: refused
+    degraded = np.flatnonzero(q_free < q - 1e-9)
+    e = degraded[np.argmin(q_free[degraded])]
+    with pytest.raises(MorphError, match="below the allowed quality"):
+        morph_phantom(phantom, target, min_quality=float(q[e]))
+
+
 @pytest.mark.slow
 def test_morphed_impedance_matches_fresh_mesh(phantom):
     """Morphed vs freshly meshed phantom of the same anatomy: R and X agree within the quick
