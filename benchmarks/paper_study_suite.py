@@ -76,10 +76,10 @@ def markdown(rows: list[dict], total_wall: float) -> str:
              "(median) | mean +- sd of abs(dR) % | of abs(dX) % | R: r, r^2 | smooth-fit "
              "residual / step (max) | paper |", "|---" * 10 + "|"]
     for r in rows:
-        ratio = r["smoothness_max_ratio"]
+        ratio, cost = r["smoothness_max_ratio"], r["cpu_s_per_point_median"]
         lines.append(
             f"| {r['study']} | {r['values']} | {r['points']} ({r['computed_now']} / "
-            f"{r['reused_now']}) | {r['wall_s']:.0f} | {r['cpu_s_per_point_median']:.1f} | "
+            f"{r['reused_now']}) | {r['wall_s']:.0f} | {'-' if cost is None else f'{cost:.1f}'} | "
             f"{r['dR_percent']['mean_abs']:.2f} +- {r['dR_percent']['sd_abs']:.2f} | "
             f"{r['dX_percent']['mean_abs']:.2f} +- {r['dX_percent']['sd_abs']:.2f} | "
             f"{r['R_r']:.4f}, {r['R_r2']:.4f} | "

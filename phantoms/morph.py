@@ -154,18 +154,22 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     new_p[1:] += disp.T
     v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
-    q_old, quality = tet_quality(p, mesh.t), tet_quality(new_p, mesh.t)
+    quality = tet_quality(new_p, mesh.t)
     q_min = float(quality.min())
     # an element that met min_quality must still meet it; one that was already below it
-    # (gmsh leaves a few slivers anywhere in the mesh) may lose at most half its quality
+    # (gmsh leaves a few slivers anywhere in the mesh) may lose at most half its quality;
+    # only the elements now below min_quality need their old quality
+    low = np.flatnonzero(quality < min_quality)
+    q_old = tet_quality(p, mesh.t[:, low])
     floor = np.where(q_old >= min_quality, min_quality, 0.5 * q_old)
-    degraded = int(np.count_nonzero(quality < floor))
+    degraded = int(np.count_nonzero(quality[low] < floor))
     moved = sorted(changed)
     if inverted or degraded:
         raise MorphError(f"morph of {', '.join(moved)} is too large for this mesh: "
                          f"{inverted} inverted elements, {degraded} below the allowed quality "
                          f"(>= {min_quality:g}, or half its own for an element already below "
-                         f"that; min quality {q_min:.3g}, the mesh had {float(q_old.min()):.3g}); "
+                         f"that; min quality {q_min:.3g}, the mesh had "
+                         f"{float(tet_quality(p, mesh.t).min()):.3g}); "
                          f"mesh the new anatomy instead, or morph from a closer one")
     new_mesh = _moved_mesh(mesh, new_p)
     tmesh = TissueMesh(new_mesh, tm.tissue_names, tm.tissue, dict(tm.electrodes), tm.outer,

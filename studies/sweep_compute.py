@@ -202,11 +202,11 @@ def morph_sweep(points, store) -> None:
     # (initial guesses) serve both sides
     sides = [sorted((i for i in range(len(points)) if tops[i] >= tops[base]), key=key),
              sorted((i for i in range(len(points)) if tops[i] < tops[base]), key=key)]
-    on_base = {"first": None, "previous": []}
+    base_first, base_previous = None, []
     segment = 0
     for side in sides:
         phantom, cs = base_phantom, base_cs
-        first, previous = on_base["first"], on_base["previous"]
+        first, previous = base_first, base_previous
         for i in side:
             c1 = time.process_time()
             try:
@@ -224,7 +224,7 @@ def morph_sweep(points, store) -> None:
             if first is None and solver.method == "amg":
                 first = solver
                 if phantom is base_phantom:
-                    on_base["first"] = solver
+                    base_first = solver
             previous.append(x)
             store.put(points[i], _result(cs.impedance(x), cs,
                                          time.process_time() - c1 + shared, iterations=n_it,

@@ -341,8 +341,9 @@ def preset_digest(phantom: str) -> str:
 
 #: version of how a sweep's points are computed, part of the point keys of that sweep (absent:
 #: version 1): bumped when the computation changes its results, so a store never serves
-#: points of the old method.  2: radius and depth morph from the middle of the range.
-METHOD_VERSION = {"artery-radius": 2, "artery-depth": 2}
+#: points of the old method.  2: radius and depth morph from the middle of the range;
+#: 3: a sliver already in the mesh no longer refuses a morph (`phantoms.morph`).
+METHOD_VERSION = {"artery-radius": 3, "artery-depth": 3}
 
 
 def _points(study: Study, phantom: str, anatomy) -> list[dict]:

@@ -107,7 +107,7 @@ def test_plan_groups_points_by_mesh():
     assert set(nominal) == {"phantom", "sweep", "value", "nominal", "montage", "config",
                             "frequency", "resolution", "order", "preset_sha256"}
     radius = plan(study_for_sweep("artery-radius", phantoms=["female-26-bmi22"], quick=True))
-    assert {p["method_version"] for p in radius[0].points} == {2}   # middle-of-range morph
+    assert {p["method_version"] for p in radius[0].points} == {3}   # middle, slivers kept
     shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
     assert len(shift) == 4 and all(len(t.points) == 1 for t in shift)
     assert len({t.key for t in shift}) == 4
