@@ -17,16 +17,31 @@ def fake_result(point: dict) -> dict:
 
 def fake_compute(task: Task, store_root: str) -> None:
     """Compute and store each point as soon as it is done (like sweeps' compute_task); one
-    line per stored point in ``store_root/computed.log``."""
+    line per stored point in ``store_root/computed.log``, and one in ``redone.log`` for every
+    point that was already in the store when it was given again (a finished point redone).
+    A kill between the store and the log line loses that line, not the point."""
     store = PointStore(store_root)
-    log = Path(store_root) / "computed.log"
+    root = Path(store_root)
     for p in task.points:
         if p.get("fail"):
             raise RuntimeError(f"point {p['value']} refuses")
         time.sleep(p.get("sleep", 0.0))
+        key = point_key(p)
+        if store.has(key):
+            _append(root / "redone.log", key)
         store.put(p, fake_result(p))
-        with open(log, "a") as handle:
-            handle.write(point_key(p) + "\n")
+        _append(root / "computed.log", key)
+
+
+def redone(store_root) -> list[str]:
+    """Keys of the points ``fake_compute`` was given although they were already stored."""
+    path = Path(store_root) / "redone.log"
+    return path.read_text().split() if path.exists() else []
+
+
+def _append(path: Path, line: str) -> None:
+    with open(path, "a") as handle:
+        handle.write(line + "\n")
 
 
 def make_tasks(values=(0.3, 0.5, 0.7, 0.9, 1.1), sleep=0.0, phantoms=PHANTOMS, split=1):

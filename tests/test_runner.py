@@ -16,7 +16,7 @@ import xarray as xr
 from studies.report import collect_points
 from studies.runner import PointStore, RunSummary, Task, point_key, run_tasks
 
-from fake_compute import PHANTOMS, fake_compute, forgetful_compute, make_tasks
+from fake_compute import PHANTOMS, fake_compute, forgetful_compute, make_tasks, redone
 
 
 def dataset(tasks, root):
@@ -130,9 +130,11 @@ def test_resume_after_sigkill_computes_only_missing_points(tmp_path):
         json.loads(f.read_text())
     resumed = run_tasks(tasks, fake_compute, root, workers=2, progress=False)
     assert (resumed.computed, resumed.reused) == (total - len(before), len(before))
-    # no finished point was computed again
+    # no finished point was computed again (a kill between a store and its log line may
+    # lose that line, never the point)
+    assert redone(root) == []
     log = (root / "computed.log").read_text().split()
-    assert len(log) == len(set(log)) == total
+    assert len(log) == len(set(log)) >= total - 1 and set(log) <= store.keys()
     clean = tmp_path / "clean"
     run_tasks(tasks, fake_compute, clean, workers=2, progress=False)
     xr.testing.assert_identical(dataset(tasks, root), dataset(tasks, clean))
@@ -173,8 +175,9 @@ def test_dask_worker_killed_mid_run_gives_same_dataset(tmp_path):
         thread.join()
     assert killed and killed[0][1] < total
     assert (summary.computed, summary.reused, summary.failed) == (total, 0, 0), summary
+    assert redone(root) == []                                      # nothing finished redone
     log = (root / "computed.log").read_text().split()
-    assert len(log) == len(set(log)) == total                     # nothing finished redone
+    assert len(log) == len(set(log)) >= total - 1 and set(log) <= store.keys()
     local = tmp_path / "local"
     run_tasks(tasks, fake_compute, local, workers=2, progress=False)
     xr.testing.assert_identical(dataset(tasks, root), dataset(tasks, local))
