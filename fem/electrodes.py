@@ -29,30 +29,42 @@ def _mass(u, v, w):
 
 
 class ElectrodeSystem:
-    """All electrodes of ``ops``' mesh (points and patches) for current-driven solves.
+    """The electrodes of ``ops``' mesh (points and patches) for current-driven solves.
 
     ``contact_impedance``: {patch name: z_c (ohm m^2)}, missing patches are perfect
-    conductors (z_c = 0)."""
+    conductors (z_c = 0).  ``electrodes``: the names to use (default all); the others are
+    plain insulating boundary (a mesh may carry overlapping patches, e.g. every position of
+    a shifted ring, of which one set is used at a time)."""
 
-    def __init__(self, ops: TissueOperators, contact_impedance: dict | None = None):
+    def __init__(self, ops: TissueOperators, contact_impedance: dict | None = None,
+                 electrodes=None):
         tmesh = ops.tmesh
         self.ops = ops
-        self.names = tuple(tmesh.electrodes) + tuple(tmesh.patches)
+        available = tuple(tmesh.electrodes) + tuple(tmesh.patches)
+        if electrodes is None:
+            electrodes = available
+        missing = sorted(set(electrodes) - set(available))
+        if missing:
+            raise ValueError(f"electrodes {missing} are not on this mesh; it has "
+                             f"{sorted(available)}")
+        points = tuple(n for n in tmesh.electrodes if n in electrodes)
+        patches = tuple(n for n in tmesh.patches if n in electrodes)
+        self.names = points + patches
         if not self.names:
             raise ValueError("the mesh has no electrodes (neither points nor patches)")
         contact = dict(contact_impedance or {})
-        unknown = set(contact) - set(tmesh.patches)
+        unknown = set(contact) - set(patches)
         if unknown:
             raise ValueError(f"contact_impedance given for {sorted(unknown)}, which are not "
-                             f"patch electrodes of this mesh {sorted(tmesh.patches)}")
+                             f"patch electrodes in use {sorted(patches)}")
         for name, z in contact.items():
             if not np.isfinite(z) or np.real(z) < 0:
                 raise ValueError(f"contact_impedance[{name!r}] = {z!r} ohm m^2: allowed range "
                                  f">= 0 (0 = perfect conductor)")
-        self.contact = {name: complex(contact.get(name, 0.0)) for name in tmesh.patches}
-        self.vertex_dof = {name: self._vertex_dof(name) for name in tmesh.electrodes}
+        self.contact = {name: complex(contact.get(name, 0.0)) for name in patches}
+        self.vertex_dof = {name: self._vertex_dof(name) for name in points}
         self.patch_dofs, self.patch_mass, self.patch_area = {}, {}, {}
-        for name in tmesh.patches:
+        for name in patches:
             facets = tmesh.patch(name)
             self.patch_dofs[name] = np.unique(ops.basis.get_dofs(facets=facets).flatten())
             self.patch_mass[name] = asm(_mass, FacetBasis(tmesh.mesh, ops.element,

@@ -82,6 +82,14 @@ class Montage:
             if not np.isfinite(z) or np.real(z) < 0:
                 raise ValueError(f"contact_impedance[{name!r}] = {z!r} ohm m^2: allowed >= 0")
 
+    @property
+    def overlapping(self) -> bool:
+        """Whether any two patch electrodes overlap (e.g. every position of a shifted ring
+        on one mesh); the mesher then imprints their arrangement's cells."""
+        outlines = [e.outline() for e in self.electrodes if e.pieces]   # user meshes: none
+        return any(_polygons_overlap(a, b)
+                   for i, a in enumerate(outlines) for b in outlines[i + 1:])
+
     def configuration(self, key: str) -> tuple[str, str, str, str]:
         if key not in self.configurations:
             raise ValueError(f"config = {key!r}: montage {self.name!r} has "
@@ -95,6 +103,15 @@ class Montage:
         t = sec.parameter(self.centre[1] + uv[:, 1])
         yz = sec.point(t)
         return np.column_stack([self.centre[0] + uv[:, 0], yz])
+
+    def to_developed(self, anatomy: WristAnatomy, xyz: np.ndarray) -> np.ndarray:
+        """(n, 2) developed coordinates (u, v) of points (n, 3) on the skin (inverse of
+        ``to_surface``)."""
+        sec = anatomy.section
+        xyz = np.atleast_2d(xyz)
+        t = np.arctan2(xyz[:, 2] / sec.half_height, xyz[:, 1] / sec.half_width)
+        return np.column_stack([xyz[:, 0] - self.centre[0],
+                                sec.arc_length(t) - self.centre[1]])
 
     def frame(self, anatomy: WristAnatomy) -> tuple[np.ndarray, np.ndarray]:
         """(origin, axes) of the skin under the layout's centre: origin (3,) m on the skin,
@@ -125,6 +142,24 @@ class Montage:
                                  f"palmar skin (arc length {np.max(np.abs(s)) / MM:.3g} mm "
                                  f"from the palmar top; allowed within "
                                  f"{perimeter / 4 / MM:.3g} mm, a quarter circumference)")
+
+
+def _polygons_overlap(p: np.ndarray, q: np.ndarray) -> bool:
+    """Whether closed polygons p, q (n, 2) share area: an edge of one crosses an edge of the
+    other, or one lies inside the other."""
+    from matplotlib.path import Path
+    if np.any(p.max(axis=0) < q.min(axis=0)) or np.any(q.max(axis=0) < p.min(axis=0)):
+        return False
+    if Path(p).contains_point(q[0]) or Path(q).contains_point(p[0]):
+        return True
+    a, b = p[:, None], np.roll(p, -1, axis=0)[:, None]          # edges of p (n, 1, 2)
+    c, d = q[None], np.roll(q, -1, axis=0)[None]                # edges of q (1, m, 2)
+
+    def side(o, s, t):
+        return np.sign((s[..., 0] - o[..., 0]) * (t[..., 1] - o[..., 1])
+                       - (s[..., 1] - o[..., 1]) * (t[..., 0] - o[..., 0]))
+    crossing = (side(a, b, c) * side(a, b, d) < 0) & (side(c, d, a) * side(c, d, b) < 0)
+    return bool(crossing.any())
 
 
 def _arc(cu, cv, radius, a0, a1, n=_ARC_POINTS) -> np.ndarray:
@@ -248,3 +283,34 @@ def montage(name: str, anatomy: WristAnatomy, **options) -> Montage:
     if name not in _MONTAGES:
         raise ValueError(f"montage = {name!r}: unknown; allowed: {', '.join(_MONTAGES)}")
     return _MONTAGES[name](anatomy, **options)
+
+
+def position_name(name: str, offset: float) -> str:
+    """The name of electrode or configuration ``name`` of the layout at lateral ``offset``
+    (m) in a `shifted` montage, e.g. ``E1@+2.5mm``."""
+    return f"{name}@{offset / MM:+.6g}mm"
+
+
+def shifted(name: str, anatomy: WristAnatomy, offsets, **options) -> Montage:
+    """The named layout at every lateral offset (m) in one montage, for one mesh that carries
+    all positions (the electrode-shift sweep without remeshing): electrodes and
+    configurations renamed by `position_name`; the layouts overlap, so the mesher imprints
+    their arrangement, and a solve uses one position's electrodes at a time."""
+    offsets = [float(d) for d in offsets]
+    if not offsets or len(set(offsets)) != len(offsets):
+        raise ValueError(f"offsets = {offsets}: give distinct lateral offsets (m)")
+    base = montage(name, anatomy, **{**options, "offset": 0.0})
+    electrodes, configurations = [], {}
+    for d in offsets:
+        m = montage(name, anatomy, **{**options, "offset": d})      # checks it is on the skin
+        dv = m.centre[1] - base.centre[1]
+        for e in m.electrodes:
+            moved = dict(point=(e.point[0], e.point[1] + dv)) if e.is_point else \
+                dict(pieces=tuple(p + np.array([0.0, dv]) for p in e.pieces))
+            electrodes.append(Electrode(position_name(e.name, d), **moved))
+        for key, conf in m.configurations.items():
+            configurations[position_name(key, d)] = tuple(position_name(n, d) for n in conf)
+    contact = {position_name(n, d): z for d in offsets
+               for n, z in base.contact_impedance.items()}
+    return Montage(f"{base.name}-shifted", tuple(electrodes), configurations, base.centre,
+                   contact)

@@ -108,12 +108,18 @@ def _lateral_face(gmsh, volume):
 
 
 def _electrode_entities(gmsh, occ, anatomy, montage, skin_face):
-    """Trimmed faces (patches) and points (point electrodes) on the skin surface."""
+    """Trimmed faces of the skin surface and points for the electrodes: {patch name: [face
+    tags]} (one face per patch, or the cells of the arrangement when patches overlap) and
+    {point electrode name: point tag}."""
     patches, points = {}, {}
     for e in montage.electrodes:
         if e.is_point:
             x, y, z = montage.to_surface(anatomy, np.array(e.point)[None])[0] / MM
             points[e.name] = occ.addPoint(x, y, z)
+    if montage.overlapping:
+        return _arrangement_cells(gmsh, occ, anatomy, montage, skin_face), points
+    for e in montage.electrodes:
+        if e.is_point:
             continue
         curves = []
         for piece in e.pieces:
@@ -127,8 +133,65 @@ def _electrode_entities(gmsh, occ, anatomy, montage, skin_face):
         edges = [occ.addSpline(c[2]) if len(c[2]) > 2 else occ.addLine(*c[2])
                  for c in curves]
         wire = occ.addWire(edges)
-        patches[e.name] = occ.addTrimmedSurface(skin_face, [wire], wire3D=True)
+        patches[e.name] = [occ.addTrimmedSurface(skin_face, [wire], wire3D=True)]
     return patches, points
+
+
+#: largest spacing (mm) of the points an arrangement edge is splined through on the skin
+_CELL_EDGE_STEP = 0.5
+
+
+def _arrangement_cells(gmsh, occ, anatomy, montage, skin_face) -> dict:
+    """Overlapping patches (e.g. every position of a shifted ring on one mesh): the planar
+    arrangement of their developed outlines (an OCC fragment in a scratch model) gives cells
+    that do not overlap and share their edges; each cell becomes one trimmed face of the
+    skin, and a patch is the union of its cells: {patch name: [face tags]}."""
+    wrist_model = gmsh.model.getCurrent()
+    gmsh.model.add("developed outlines")
+    try:
+        faces = {}
+        for e in montage.electrodes:
+            if e.is_point:
+                continue
+            corners = [occ.addPoint(*(p[0] / MM), 0) for p in e.pieces]
+            edges = []
+            for k, piece in enumerate(e.pieces):
+                ends = (corners[k], corners[(k + 1) % len(corners)])
+                inner = [occ.addPoint(u / MM, v / MM, 0) for u, v in piece[1:-1]]
+                edges.append(occ.addSpline([ends[0], *inner, ends[1]]) if inner
+                             else occ.addLine(*ends))
+            faces[e.name] = occ.addPlaneSurface([occ.addCurveLoop(edges)])
+        cells, cell_map = occ.fragment([(2, f) for f in faces.values()], [])
+        occ.synchronize()
+        members = {name: [t for _, t in parts] for name, parts in zip(faces, cell_map)}
+        loops = {c: occ.getCurveLoops(c)[1] for _, c in cells}
+        samples = {}                      # planar curve -> (end point tags, (n, 2) uv mm)
+        for c in sorted({abs(t) for ls in loops.values() for loop in ls for t in loop}):
+            lo, hi = gmsh.model.getParametrizationBounds(1, c)
+            n = max(3, int(np.ceil(occ.getMass(1, c) / _CELL_EDGE_STEP)) + 1)
+            uv = np.reshape(gmsh.model.getValue(1, c, np.linspace(lo[0], hi[0], n)), (-1, 3))
+            ends = [t for _, t in gmsh.model.getBoundary([(1, c)], oriented=False)]
+            samples[c] = (ends, uv[:, :2])
+        corner_uv = {t: np.array(gmsh.model.getValue(0, t, []))[:2]
+                     for ends, _ in samples.values() for t in ends}
+    finally:
+        gmsh.model.remove()
+        gmsh.model.setCurrent(wrist_model)
+
+    def on_skin(uv_mm):
+        return montage.to_surface(anatomy, np.atleast_2d(uv_mm) * MM) / MM
+
+    corner_tag = {t: occ.addPoint(*on_skin(uv)[0]) for t, uv in corner_uv.items()}
+    curve_tag = {}
+    for c, (ends, uv) in samples.items():
+        start, end = ends if np.allclose(uv[0], corner_uv[ends[0]], atol=1e-9) else ends[::-1]
+        inner = [occ.addPoint(*p) for p in on_skin(uv[1:-1])]
+        curve_tag[c] = occ.addSpline([corner_tag[start], *inner, corner_tag[end]])
+    cell_face = {}
+    for c, ls in loops.items():
+        wires = [occ.addWire([curve_tag[abs(t)] for t in loop]) for loop in ls]
+        cell_face[c] = occ.addTrimmedSurface(skin_face, wires, wire3D=True)
+    return {name: [cell_face[c] for c in cs] for name, cs in members.items()}
 
 
 def _remove_empty_solids(gmsh, out) -> set:
@@ -149,9 +212,10 @@ def _remove_empty_solids(gmsh, out) -> set:
     return empty
 
 
-def _skin_faces_like(gmsh, keys) -> list[int]:
+def _skin_faces_like(gmsh, keys, strict: bool = True) -> list[int]:
     """The exterior faces (bounding one solid) with the (bounding box, area) ``keys`` of
-    an electrode's faces as the fragment returned them."""
+    an electrode's faces as the fragment returned them (``strict``: each key must match
+    one face; otherwise unmatched keys are skipped)."""
     occ = gmsh.model.occ
     exterior = [t for _, t in gmsh.model.getEntities(2)
                 if len(gmsh.model.getAdjacencies(2, t)[0]) == 1]
@@ -160,9 +224,10 @@ def _skin_faces_like(gmsh, keys) -> list[int]:
         match = [t for t in exterior
                  if abs(abs(occ.getMass(2, t)) - area) <= 1e-7 * area
                  and np.allclose(gmsh.model.getBoundingBox(2, t), box, atol=1e-6)]
-        if len(match) != 1:
+        if len(match) == 1:
+            out.append(match[0])
+        elif strict:
             raise RuntimeError(f"an electrode face matches {len(match)} skin faces, not one")
-        out.append(match[0])
     return out
 
 
@@ -278,6 +343,10 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     gmsh.initialize(interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", int(verbose))
+        if montage.overlapping:
+            # the arrangement cells share edges that OCC rebuilds on the skin separately:
+            # booleans glue what lies within this tolerance
+            gmsh.option.setNumber("Geometry.ToleranceBoolean", _CELL_GLUE_MM)
         occ = gmsh.model.occ
         gmsh.model.add("wrist")
         # the cross-section at x = -L/2 as overlapping faces, in priority order: later
@@ -306,30 +375,35 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         (skin_volume,) = region_volumes["skin"]
         skin_face = _lateral_face(gmsh, skin_volume)
         patches, points = _electrode_entities(gmsh, occ, anatomy, montage, skin_face)
-        tools = [(2, t) for t in patches.values()] + [(0, t) for t in points.values()]
+        tool_faces = list(dict.fromkeys(t for ts in patches.values() for t in ts))
+        tools = [(2, t) for t in tool_faces] + [(0, t) for t in points.values()]
         # split the skin's outer face along the electrodes (only the skin solid changes;
         # its faces shared with the fat and the ends stay shared)
         out, out_map = occ.fragment([(3, skin_volume)], tools)
         occ.synchronize()
-        electrode_faces = {name: [t for _, t in parts]
-                           for name, parts in zip(list(patches) + list(points), out_map[1:])}
-        keys = {name: [(np.array(gmsh.model.getBoundingBox(2, f)), abs(occ.getMass(2, f)))
-                       for f in electrode_faces[name]] for name in patches}
+        pieces_of = {tool: [t for _, t in parts] for tool, parts in zip(tools, out_map[1:])}
+        keys = {t: [(np.array(gmsh.model.getBoundingBox(2, f)), abs(occ.getMass(2, f)))
+                    for f in pieces_of[(2, t)]] for t in tool_faces}
         empty = _remove_empty_solids(gmsh, out)
         region_volumes["skin"] = [t for d, t in out_map[0] if d == 3 and t not in empty]
-        for name in patches:
-            electrode_faces[name] = _skin_faces_like(gmsh, keys[name])
+        skin_pieces = {t: _skin_faces_like(gmsh, keys[t], strict=not montage.overlapping)
+                       for t in tool_faces}
+        electrode_faces = {name: list(dict.fromkeys(f for t in ts for f in skin_pieces[t]))
+                           for name, ts in patches.items()}
+        electrode_faces.update({name: pieces_of[(0, t)] for name, t in points.items()})
         cad_volumes = {r: sum(occ.getMass(3, t) for t in ts) * MM ** 3
                        for r, ts in region_volumes.items()}
         cad_areas = {n: sum(abs(occ.getMass(2, t)) for t in electrode_faces[n]) * MM ** 2
                      for n in patches}
+        if montage.overlapping:       # the outline's exact area (the skin is developable)
+            cad_areas = {e.name: e.area for e in montage.electrodes if not e.is_point}
 
         tags = {}
         for k, (region, vols) in enumerate(sorted(region_volumes.items()), start=1):
             gmsh.model.addPhysicalGroup(3, vols, k, name=region)
             tags[k] = region
         surf_tags = {}
-        for k, name in enumerate(patches, start=1000):
+        for k, name in enumerate(() if montage.overlapping else patches, start=1000):
             gmsh.model.addPhysicalGroup(2, electrode_faces[name], k, name=name)
             surf_tags[k] = name
 
@@ -342,7 +416,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         gmsh.option.setNumber("Mesh.OptimizeNetgen", 0)
         layers = [(anatomy.skin_thickness, region_volumes["skin"]),
                   (anatomy.fat_thickness, region_volumes["fat"])]
-        patch_faces = [t for name in patches for t in electrode_faces[name]]
+        patch_faces = list(dict.fromkeys(t for name in patches for t in electrode_faces[name]))
         edge_curves = sorted({abs(t) for _, t in gmsh.model.getBoundary(
             [(2, t) for t in patch_faces], combined=False, oriented=False)}) if patch_faces else []
         _size_fields(gmsh, anatomy, montage, fb, fe, _structure_boxes(anatomy, fb), layers,
@@ -371,12 +445,51 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     mesh = meshio.Mesh(xyz, cells, cell_data={"tag": cell_tags})
     tmesh = read_mesh(mesh, tissues=tags, surfaces=surf_tags, tag_key="tag",
                       electrodes=point_xyz)
+    if montage.overlapping:
+        tmesh = _classified_patches(tmesh, anatomy, montage)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
             "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
             "total_s": round(time.perf_counter() - t0, 2), "resolution": [fb, fe],
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)
+
+
+#: gluing tolerance (mm) of the arrangement cells' shared edges on the skin
+_CELL_GLUE_MM = 1e-4
+#: largest relative difference of a classified patch's meshed area from its outline's
+_CELL_AREA_TOL = 2e-3
+
+
+def _classified_patches(tmesh, anatomy, montage):
+    """Patches of overlapping electrodes from the mesh: the skin's outer boundary triangles
+    whose centroid lies inside an electrode's developed outline (the mesh conforms to every
+    outline, so each triangle is inside or outside); RuntimeError when a patch's meshed area
+    misses its outline's (an edge not imprinted)."""
+    from dataclasses import replace
+
+    from matplotlib.path import Path
+    sec = anatomy.section
+    facets = tmesh.mesh.boundary_facets()
+    xyz = tmesh.mesh.p[:, tmesh.mesh.facets[:, facets]]           # (3, 3 nodes, n)
+    on_skin = np.all(np.abs(np.hypot(xyz[1] / sec.half_width, xyz[2] / sec.half_height) - 1)
+                     < 1e-6, axis=0)
+    facets = facets[on_skin]
+    uv = montage.to_developed(anatomy, xyz[:, :, on_skin].mean(axis=1).T)
+    a, b, c = (xyz[:, k, on_skin].T for k in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    patches = {}
+    for e in montage.electrodes:
+        if e.is_point:
+            continue
+        inside = Path(e.outline()).contains_points(uv)
+        patches[e.name] = facets[inside]
+        meshed = float(area[inside].sum())
+        if abs(meshed / e.area - 1) > _CELL_AREA_TOL:
+            raise RuntimeError(f"electrode {e.name}: meshed area {meshed / MM ** 2:.4g} mm^2, "
+                               f"outline {e.area / MM ** 2:.4g} mm^2: the overlapping "
+                               f"electrodes' edges were not all imprinted")
+    return replace(tmesh, patches=patches)
 
 
 def _group_elements(gmsh, dim, group, index):

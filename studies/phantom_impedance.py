@@ -25,11 +25,26 @@ def phantom_impedances(phantom, frequency: float, configs=None, overrides: dict 
     gamma = phantom.admittivities(frequency, overrides)
     t0 = time.perf_counter()
     ops = TissueOperators(phantom.tmesh, order=order)
-    system = ElectrodeSystem(ops, contact_impedance=montage.contact_impedance)
     t1 = time.perf_counter()
-    z = system.transfer_impedances(gamma, quads, tol=tol, method=method)
+    # one system of all electrodes; a shifted montage carries overlapping positions, of
+    # which one is used at a time: one system per set of electrodes the configurations use
+    groups: dict = {None: configs}
+    if montage.overlapping:
+        groups = {}
+        for c, q in zip(configs, quads):
+            groups.setdefault(frozenset(q), []).append(c)
+    out, solver_info = {}, []
+    for used, group in groups.items():
+        contact = {n: z for n, z in montage.contact_impedance.items()
+                   if used is None or n in used}
+        system = ElectrodeSystem(ops, contact_impedance=contact,
+                                 electrodes=None if used is None else sorted(used))
+        z = system.transfer_impedances(gamma, [montage.configuration(c) for c in group],
+                                       tol=tol, method=method)
+        out.update({c: complex(v) for c, v in zip(group, np.atleast_1d(z))})
+        solver_info.append(getattr(system, "info", None))
     if info is not None:
         info.update({"dofs": ops.ndofs, "assembly_s": round(t1 - t0, 2),
                      "solve_s": round(time.perf_counter() - t1, 2),
-                     "solver": getattr(system, "info", None)})
-    return {c: complex(v) for c, v in zip(configs, np.atleast_1d(z))}
+                     "solver": solver_info[0] if len(solver_info) == 1 else solver_info})
+    return {c: out[c] for c in configs}

@@ -8,7 +8,8 @@
   each point's anatomy (`phantoms.morph`: one topology, no remeshing noise),
   reassembled, and solved from the Galerkin projection on the previous points' solutions,
   preconditioned by the first point's AMG hierarchy;
-- electrode shift: a fresh mesh per point (each point is its own task).
+- electrode shift: one mesh carries the layout at every offset (`phantoms.montage.
+  shifted`), assembled once; each point solves with its position's electrodes.
 
 Every point goes to the store as soon as it is done, with R_ohm, X_ohm (Z = R + iX of the
 study's configuration), dofs, tets, cpu_s (process CPU seconds, a shared cost split evenly
@@ -59,11 +60,15 @@ class ConfigurationSystem:
     """One drive/sense configuration on one mesh: the grounded electrode system split into
     tissue terms, its right-hand side and the read-out of Z."""
 
-    def __init__(self, phantom, config: str, order: int):
+    def __init__(self, phantom, config: str, order: int, ops: TissueOperators | None = None):
+        """``ops``: the phantom's assembled operators when another configuration (or
+        position of a shifted montage) already built them."""
         t0 = time.perf_counter()
         self.phantom = phantom
-        self.ops = TissueOperators(phantom.tmesh, order=order)
-        self.system = ElectrodeSystem(self.ops, contact_impedance=phantom.montage.contact_impedance)
+        self.ops = ops if ops is not None else TissueOperators(phantom.tmesh, order=order)
+        used = phantom.montage.configuration(config)       # the others are plain skin
+        contact = {n: z for n, z in phantom.montage.contact_impedance.items() if n in used}
+        self.system = ElectrodeSystem(self.ops, contact_impedance=contact, electrodes=used)
         self.groups = {}
         for region in self.ops.stiffness:
             self.groups.setdefault(phantom.region_tissue.get(region, region), []).append(region)
@@ -234,15 +239,33 @@ def morph_sweep(points, store) -> None:
                                              "max_displacement_mm", 0.0)))
 
 
-def remesh_point(point, store) -> None:
-    """A point with its own mesh (electrode shift)."""
+def shift_sweep(points, store) -> None:
+    """Electrode shift: one mesh carries the layout at every offset of the sweep
+    (`phantoms.montage.shifted`: the positions overlap, the mesher imprints their
+    arrangement), assembled once; each point solves with its own position's electrodes,
+    the others being plain skin.  No remeshing between points, so the curve has no
+    remeshing noise; the mesh depends on all positions (part of every point), not on which
+    points are missing."""
+    from phantoms.montage import position_name, shifted
     c0 = time.process_time()
-    anatomy = sweeps.point_anatomy(point, sweeps.presets.load(point["phantom"]))
-    phantom = build_phantom(anatomy, sweeps.point_montage(point, anatomy),
-                            sweeps.mesh_resolution(point["resolution"]))
-    cs = ConfigurationSystem(phantom, point["config"], int(point["order"]))
-    x, _, n_it = _solve(cs, cs.coefficients(*sweeps.point_physics(point)))
-    store.put(point, _result(cs.impedance(x), cs, time.process_time() - c0, iterations=n_it))
+    _same(points, "positions")
+    p0 = points[0]
+    anatomy = sweeps.presets.load(p0["phantom"])
+    montage = shifted(p0["montage"], anatomy, p0["positions"])
+    phantom = build_phantom(anatomy, montage, sweeps.mesh_resolution(p0["resolution"]))
+    ops, shared = None, None
+    for point in points:
+        c1 = time.process_time()
+        offset = 0.0 if point["nominal"] else point["value"]
+        cs = ConfigurationSystem(phantom, position_name(point["config"], offset),
+                                 int(point["order"]), ops=ops)
+        ops = cs.ops
+        if shared is None:                  # meshing and assembly, split over the points
+            shared = (time.process_time() - c0) / len(points)
+            c1 = time.process_time()
+        x, _, n_it = _solve(cs, cs.coefficients(*sweeps.point_physics(point)))
+        store.put(point, _result(cs.impedance(x), cs, time.process_time() - c1 + shared,
+                                 iterations=n_it, positions=len(p0["positions"])))
 
 
 def compute_task(task, store_root: str) -> None:
@@ -266,7 +289,6 @@ def compute_task(task, store_root: str) -> None:
         elif sweep in ("artery-radius", "artery-depth"):
             morph_sweep(points, store)
         elif sweep == "electrode-shift":
-            for p in points:
-                remesh_point(p, store)
+            shift_sweep(points, store)
         else:
             raise ValueError(f"sweep = {sweep!r}: allowed {', '.join(sweeps.SWEEP_NAMES)}")

@@ -342,8 +342,9 @@ def preset_digest(phantom: str) -> str:
 #: version of how a sweep's points are computed, part of the point keys of that sweep (absent:
 #: version 1): bumped when the computation changes its results, so a store never serves
 #: points of the old method.  2: radius and depth morph from the middle of the range;
-#: 3: a sliver already in the mesh no longer refuses a morph (`phantoms.morph`).
-METHOD_VERSION = {"artery-radius": 3, "artery-depth": 3}
+#: 3: a sliver already in the mesh no longer refuses a morph (`phantoms.morph`);
+#: electrode shift 2: one mesh carries every position (`phantoms.montage.shifted`).
+METHOD_VERSION = {"artery-radius": 3, "artery-depth": 3, "electrode-shift": 2}
 
 
 def _points(study: Study, phantom: str, anatomy) -> list[dict]:
@@ -353,28 +354,30 @@ def _points(study: Study, phantom: str, anatomy) -> list[dict]:
               "preset_sha256": preset_digest(phantom)}
     if study.sweep in METHOD_VERSION:
         common["method_version"] = METHOD_VERSION[study.sweep]
+    if study.sweep == "electrode-shift":
+        # the one mesh carries the layout at every offset: a mesh input of every point
+        common["positions"] = shift_positions(study.values)
     nominal = {**common, "value": nominal_value(study.sweep, anatomy, study.frequency),
                "nominal": True}
     return [nominal] + [{**common, "value": float(v), "nominal": False} for v in study.values]
 
 
+def shift_positions(values) -> tuple[float, ...]:
+    """The sorted lateral offsets (m) an electrode-shift mesh carries: the values and zero
+    (the nominal position)."""
+    return tuple(sorted({canonical(float(v)) for v in values} | {0.0}))
+
+
 def plan(study: Study) -> list:
     """The study's tasks (`studies.runner.Task`): per phantom its nominal point and the
-    sweep points; points that share a mesh share a task (one per phantom, except the
-    electrode shift, whose every point has its own mesh)."""
+    sweep points, one task (one mesh) per phantom."""
     from .runner import Task
     tasks = []
     for phantom in study.phantoms:
         points = _points(study, phantom, presets.load(phantom))
         base = f"{study.sweep}/{Path(phantom).stem}/{study.montage}-{study.config}/" \
                f"{study.resolution}/p{study.order}"
-        if study.sweep == "electrode-shift":
-            for p in points:
-                shift = 0.0 if p["nominal"] else p["value"]
-                tasks.append(Task(f"{base}/shift{shift / MM:+.4g}mm"
-                                  + ("/nominal" if p["nominal"] else ""), (p,)))
-        else:
-            tasks.append(Task(base, tuple(points)))
+        tasks.append(Task(base, tuple(points)))
     return tasks
 
 

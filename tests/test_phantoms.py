@@ -169,6 +169,30 @@ def test_smartwatch_ring_has_the_paper_area():
     assert 4 * exact == pytest.approx(392e-6, rel=2e-3)      # paper: 392 mm^2 in total
 
 
+def test_shifted_montage_names_overlap_and_developed_coordinates():
+    ella = presets.load("female-26-bmi22")
+    m = montage.shifted("smartwatch", ella, (-2.5 * MM, 0.0, 10 * MM))
+    assert m.overlapping and not montage.smartwatch(ella).overlapping
+    assert len(m.electrodes) == 12 and len(m.configurations) == 18
+    assert m.configuration("a@-2.5mm") == ("E1@-2.5mm", "E2@-2.5mm", "E4@-2.5mm", "E3@-2.5mm")
+    # each position is the ring at that offset: the same skin points as smartwatch(offset)
+    for d in (-2.5 * MM, 10 * MM):
+        alone = montage.smartwatch(ella, offset=d)
+        e = next(x for x in m.electrodes if x.name == f"E3@{d / MM:+g}mm")
+        assert np.allclose(m.to_surface(ella, e.outline()),
+                           alone.to_surface(ella, alone.electrodes[2].outline()), atol=1e-12)
+    # rings 29 mm apart overlap, 31 mm apart do not (the ring is 30 mm wide)
+    assert montage.shifted("smartwatch", ella, (-29 * MM, 0.0)).overlapping
+    assert not montage.shifted("smartwatch", ella, (-31 * MM, 0.0)).overlapping
+    # developed coordinates invert to_surface (arc length along the ellipse)
+    uv = np.array([[0.0, 0.0], [3 * MM, -7 * MM], [-12 * MM, 14 * MM]])
+    assert np.allclose(m.to_developed(ella, m.to_surface(ella, uv)), uv, atol=1e-8)
+    with pytest.raises(ValueError, match="distinct lateral offsets"):
+        montage.shifted("smartwatch", ella, (0.0, 0.0))
+    with pytest.raises(ValueError, match="leaves the palmar skin"):
+        montage.shifted("smartwatch", ella, (0.0, 40 * MM))
+
+
 def test_montage_that_leaves_the_skin_is_refused():
     ella = presets.load("female-26-bmi22")
     with pytest.raises(ValueError, match="leaves the palmar skin"):

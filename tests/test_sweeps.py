@@ -108,9 +108,11 @@ def test_plan_groups_points_by_mesh():
                             "frequency", "resolution", "order", "preset_sha256"}
     radius = plan(study_for_sweep("artery-radius", phantoms=["female-26-bmi22"], quick=True))
     assert {p["method_version"] for p in radius[0].points} == {3}   # middle, slivers kept
+    # the shift sweep's one mesh carries every position: all of them are in every point
     shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
-    assert len(shift) == 4 and all(len(t.points) == 1 for t in shift)
-    assert len({t.key for t in shift}) == 4
+    assert len(shift) == 1 and len(shift[0].points) == 4
+    assert {p["positions"] for p in shift[0].points} == {(-0.01, 0.0, 0.01)}
+    assert {p["method_version"] for p in shift[0].points} == {2}
 
 
 def test_an_edited_preset_file_gets_new_point_keys(tmp_path):
@@ -252,3 +254,69 @@ def test_radius_sweep_smooth_with_morphing_and_remeshing_compared(tiny, tmp_path
         if name == "morph":
             assert ratio < 0.1
             assert np.all(np.diff(r) < 0)
+
+
+def test_shift_task_one_mesh_matches_a_fresh_mesh_per_position(tiny, tmp_path):
+    """The electrode-shift task meshes once with the ring at every offset (default
+    resolution): the nominal point is the zero-offset point of the same mesh, and the
+    shifted position's Z matches a mesh of the ring alone at that offset (measured: R 0.3 %,
+    X 1.2 % apart; at the quick resolution the two meshes differ by 3 % and 7 %)."""
+    from phantoms import montage
+    from studies.phantom_impedance import phantom_impedances
+    from studies.runner import PointStore, point_key
+    from studies.sweep_compute import build_phantom, compute_task
+    preset, phantom = tiny
+    st = Study("tiny-shift", "electrode-shift", (preset,), (0.0, 2.5 * MM),
+               resolution="default")
+    check_study(st)
+    (task,) = plan(st)
+    compute_task(task, str(tmp_path))
+    store = PointStore(tmp_path)
+    nominal, zero, shifted = (store.get(point_key(p))["result"] for p in task.points)
+    assert complex(nominal["R_ohm"], nominal["X_ohm"]) == pytest.approx(
+        complex(zero["R_ohm"], zero["X_ohm"]), rel=1e-8)          # the same system
+    assert nominal["tets"] == shifted["tets"] and shifted["positions"] == 2
+    a = phantom.anatomy
+    alone = build_phantom(a, montage.montage("smartwatch", a, offset=2.5 * MM), "default")
+    z = phantom_impedances(alone, 50e3, ["a"], order=1)["a"]
+    assert nominal["tets"] > alone.tmesh.mesh.t.shape[1]          # both rings imprinted
+    assert abs(shifted["R_ohm"] / z.real - 1) < 0.015, (shifted, z)
+    assert abs(shifted["X_ohm"] / z.imag - 1) < 0.03, (shifted, z)
+    assert shifted["R_ohm"] < nominal["R_ohm"]                    # as the fresh meshes
+
+
+def test_shifted_montage_mesh_patches(tiny):
+    """One mesh of the ring at two offsets 2.5 mm apart: every position's four patches
+    cover the paper's 392 mm^2 (to 1 %), the positions share skin facets, and the system of
+    one position leaves the other's patches as plain skin."""
+    from fem.assemble import TissueOperators
+    from fem.electrodes import ElectrodeSystem
+    from phantoms.montage import position_name, shifted
+    from studies.phantom_impedance import phantom_impedances
+    from studies.sweep_compute import build_phantom
+    _, phantom = tiny
+    m = shifted("smartwatch", phantom.anatomy, (0.0, 2.5 * MM))
+    assert m.overlapping and not phantom.montage.overlapping
+    ph = build_phantom(phantom.anatomy, m, RESOLUTION)
+    mesh = ph.tmesh.mesh
+    for d in (0.0, 2.5 * MM):
+        names = [position_name(f"E{k}", d) for k in range(1, 5)]
+        area = 0.0
+        for n in names:
+            f = ph.tmesh.patch(n)
+            p = mesh.p[:, mesh.facets[:, f]]
+            area += 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0],
+                                                  axis=0), axis=0).sum()
+        assert area == pytest.approx(392 * MM ** 2, rel=0.01)
+    e1 = [set(ph.tmesh.patch(position_name("E1", d)).tolist()) for d in (0.0, 2.5 * MM)]
+    assert e1[0] & e1[1]                                      # the positions overlap
+    ops = TissueOperators(ph.tmesh, order=1)
+    used = m.configuration(position_name("a", 0.0))
+    system = ElectrodeSystem(ops, electrodes=used)
+    assert set(system.names) == set(used)
+    with pytest.raises(ValueError, match="not on this mesh"):
+        ElectrodeSystem(ops, electrodes=("E1",))
+    # reciprocity holds on the shared mesh (drive and sense exchanged: a = c)
+    z = phantom_impedances(ph, 50e3, [position_name(c, 2.5 * MM) for c in "ac"], order=1)
+    za, zc = z.values()
+    assert abs(za - zc) < 1e-6 * abs(za)
