@@ -4,14 +4,13 @@
         [--order 1] [--sweeps blood-conductivity frequency artery-radius artery-depth
         electrode-shift] [--values 25 25 5 5 2] [--p2-preset PRESET] [--out F.json]
 
-Each sweep runs as `studies.sweep_compute.compute_task` on one task (the shift sweep: one
-task per point) of a study of the preset with the given number of values spread over the
+Each sweep runs as `studies.sweep_compute.compute_task` on one task of a study of the preset with the given number of values spread over the
 shipped paper study's range, in its own store.  The table gives the points, the full solves
 the reduced basis needed (blood conductivity, frequency) or the Krylov iterations per point
 (morphed radius and depth: warm-started from the previous points), CPU s per point
 (`compute_task`'s cpu_s: shared costs split over the points) and the wall time.  The preset
-is meshed once first (its time is printed) and reused by every sweep but the shift, whose
-shifted points mesh themselves.  ``--p2-preset``: the percent changes of R
+is meshed once first (its time is printed) and reused by every sweep but the shift, which
+meshes once with the ring at every offset.  ``--p2-preset``: the percent changes of R
 and X at the ends of the blood-conductivity and radius ranges with P1 and with P2 on that
 preset (P2 costs ~8x the unknowns: use a small one, e.g. tests/wrist_tiny's).
 """
@@ -62,7 +61,7 @@ def cost_row(sweep, tasks, results, wall):
            "wall_s": round(wall, 1), "wall_per_point_s": round(wall / pts, 2),
            "cpu_per_point_s": round(float(np.mean([r["cpu_s"] for r in results])), 2)}
     if sweep == "electrode-shift":
-        row["note"] = "includes meshing each shifted point"
+        row["note"] = "includes meshing the ring at every offset, split over the points"
     if "full_solves" in results[0]:
         row["full_solves"] = results[0]["full_solves"]
     else:

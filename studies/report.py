@@ -330,7 +330,10 @@ def _figure(ds: xr.Dataset, path: Path) -> None:
         if log:
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    # the phantoms' legend under the panels: inside, it hid curves
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4),
+               fontsize=7)
     axes[2].legend(fontsize=7)
     title = f"{ds.attrs.get('study', '')}: {sweep} sweep"
     extra = [f"{k} {ds.attrs[k]}" for k in ("montage", "config", "resolution", "order")
