@@ -6,6 +6,9 @@ skin's outer surface along their developed outlines (``addTrimmedSurface`` with 
 splined through points on the surface), point electrodes are points embedded in it.  One
 boolean fragment makes everything conforming.  The result is a `fem.TissueMesh` (through the
 same path as user meshes, `fem.io.read_mesh`), whose regions map to canonical tissues.
+Overlapping electrodes (a `montage.shifted` layout: every position of the electrode-shift
+sweep on one mesh) are imprinted as the cells of their outlines' planar arrangement, and
+each patch is then the skin triangles inside its outline (`_classified_patches`).
 
 Mesh sizes (mm; `RESOLUTIONS` gives (body, electrodes) factors that scale them): the body
 (muscle far away 4, skin and fat at most 1.5 x their thickness, every inner structure about
@@ -393,10 +396,14 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         electrode_faces.update({name: pieces_of[(0, t)] for name, t in points.items()})
         cad_volumes = {r: sum(occ.getMass(3, t) for t in ts) * MM ** 3
                        for r, ts in region_volumes.items()}
-        cad_areas = {n: sum(abs(occ.getMass(2, t)) for t in electrode_faces[n]) * MM ** 2
-                     for n in patches}
-        if montage.overlapping:       # the outline's exact area (the skin is developable)
+        if montage.overlapping:
+            # the cells found serve the size fields; the patches come from the mesh
+            # (`_classified_patches`) and their CAD area is the outline's (the skin is
+            # developable)
             cad_areas = {e.name: e.area for e in montage.electrodes if not e.is_point}
+        else:
+            cad_areas = {n: sum(abs(occ.getMass(2, t)) for t in electrode_faces[n]) * MM ** 2
+                         for n in patches}
 
         tags = {}
         for k, (region, vols) in enumerate(sorted(region_volumes.items()), start=1):
