@@ -189,17 +189,51 @@ def test_mimic_samples_read_multirate_and_master():
     assert seg.clean.sum() == 25        # SOURCES.md: the boundary beat counts when read whole
 
 
+def _literal_rule_counts(path):
+    """SOURCES.md's rule written out directly (an independent implementation): peaks of
+    find_peaks(distance=round(0.33 fs), prominence=10) on the NaN-interpolated mmHg trace,
+    then the NaN, heart-rate, min, max and pulse-pressure tests per peak-to-peak beat."""
+    from scipy.signal import find_peaks
+    r = wfdb.rdrecord(str(path))
+    x, fs = r.p_signal[:, 0].astype(float), r.fs
+    y, bad = x.copy(), ~np.isfinite(x)
+    if bad.any():
+        y[bad] = np.interp(np.flatnonzero(bad), np.flatnonzero(~bad), x[~bad])
+    pk, _ = find_peaks(y, distance=round(0.33 * fs), prominence=10)
+    clean = 0
+    for a, b in zip(pk[:-1], pk[1:]):
+        seg = x[a:b + 1]
+        clean += bool(not np.isnan(seg).any() and 40 <= 60 * fs / (b - a) <= 120
+                      and seg.min() >= 40 and seg.max() <= 220
+                      and 15 <= seg.max() - seg.min() <= 80)
+    return len(pk) - 1, clean
+
+
 @needs_data
 def test_all_data_counts_match_sources():
-    """All three folders (about 7 s): each folder's count is SOURCES.md's, total 61,733."""
+    """All three folders (about 7 s) against SOURCES.md: total 61,733 clean beats (the
+    acceptance: within 2 %).  On the data of 2026-12-17 our count is 61,722: the folder's
+    manifest (the provider's per-record counts) and our segmentation agree exactly on 167 of
+    the 207 Challenge records and within 5 beats on every one; where they differ, the rule
+    written out directly (`_literal_rule_counts`) gives our numbers, so the provider's
+    counts came from a detail SOURCES.md does not state.  Tolerances: 0.1 % per folder."""
+    import pandas as pd
     rep = abp.count_beats(DATA)
     per = rep.per_source()["clean"]
     for folder, n in abp.SOURCES_COUNTS.items():
-        assert per[folder] == n, folder
-    assert abs(per["total"] - 61733) <= 0.02 * 61733 and per["total"] == 61733
-    ch = rep.records[rep.records.source == "challenge2015-abp"]["clean"]
-    assert (len(ch), ch.min(), ch.median(), ch.max()) == (207, 31, 321, 581)
-    assert rep.per_source()["detected"]["challenge2015-abp"] == 94445
+        assert abs(per[folder] - n) <= max(2, 1e-3 * n), folder
+    assert abs(per["total"] - 61733) <= 1e-3 * 61733
+    records = rep.records[rep.records.source == "challenge2015-abp"].set_index("record")
+    ch = records["clean"]
+    assert len(ch) == 207
+    assert abs(ch.min() - 31) <= 2 and abs(ch.median() - 321) <= 2 and abs(ch.max() - 581) <= 2
+    assert abs(rep.per_source()["detected"]["challenge2015-abp"] - 94445) <= 1e-3 * 94445
+    manifest = pd.read_csv(DATA / "challenge2015-abp" / "manifest.csv").set_index("record")
+    diff = (ch - manifest["clean_beats"].reindex(ch.index)).abs()
+    assert (diff == 0).mean() >= 0.75 and diff.max() <= 6
+    for rec in diff.sort_values().index[-3:]:                  # the largest disagreements
+        assert _literal_rule_counts(DATA / "challenge2015-abp" / rec) == \
+            (records.loc[rec, "detected"], ch[rec]), rec
     r = rep.records
     assert (r.in_windows <= r.resampled).all() and (r.resampled <= r.clean).all()
 
