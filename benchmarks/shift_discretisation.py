@@ -32,12 +32,6 @@ from studies import report, sweeps  # noqa: E402
 from studies.cli_sweeps import execute_study  # noqa: E402
 
 
-def _residual(x, y, degree):
-    t = (x - x.mean()) / np.ptp(x)
-    fit = np.polynomial.polynomial.polyfit(t, y, degree)
-    return y - np.polynomial.polynomial.polyval(t, fit)
-
-
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--phantom", default="female-26-bmi22")
@@ -63,7 +57,7 @@ def main(argv=None) -> dict:
            "shift_mm": (x / sweeps.MM).tolist(), "quantities": {}}
     for q in ("R_ohm", "X_ohm"):
         y = {k: c[q].values for k, c in curves.items()}
-        res = {k: _residual(x, v, degree) for k, v in y.items()}
+        res = {k: report.smooth_fit_residual(x, v, degree) for k, v in y.items()}
         step = np.abs(np.diff(y["default"])).mean()
         diff = y["fine"] - y["default"]
         out["quantities"][q] = {
@@ -72,7 +66,8 @@ def main(argv=None) -> dict:
             "ratio_fine": float(np.abs(res["fine"]).max() / np.abs(np.diff(y["fine"])).mean()),
             "residual_correlation": float(np.corrcoef(res["default"], res["fine"])[0, 1]),
             "difference_mean_ohm": float(diff.mean()),
-            "difference_ratio": float(np.abs(_residual(x, diff, degree)).max() / step)}
+            "difference_ratio": float(
+                np.abs(report.smooth_fit_residual(x, diff, degree)).max() / step)}
     path = args.out / "shift_discretisation.json"
     path.write_text(json.dumps(out, indent=1))
     for q, r in out["quantities"].items():

@@ -53,10 +53,10 @@ class ElectrodeSystem:
         if not self.names:
             raise ValueError("the mesh has no electrodes (neither points nor patches)")
         contact = dict(contact_impedance or {})
-        unknown = set(contact) - set(patches)
+        unknown = set(contact) - set(tmesh.patches)
         if unknown:
             raise ValueError(f"contact_impedance given for {sorted(unknown)}, which are not "
-                             f"patch electrodes in use {sorted(patches)}")
+                             f"patch electrodes of this mesh {sorted(tmesh.patches)}")
         for name, z in contact.items():
             if not np.isfinite(z) or np.real(z) < 0:
                 raise ValueError(f"contact_impedance[{name!r}] = {z!r} ohm m^2: allowed range "

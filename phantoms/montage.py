@@ -20,6 +20,7 @@ e = f exactly for any anatomy; the paper's Sim4Life values differ within these p
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -82,13 +83,26 @@ class Montage:
             if not np.isfinite(z) or np.real(z) < 0:
                 raise ValueError(f"contact_impedance[{name!r}] = {z!r} ohm m^2: allowed >= 0")
 
-    @property
+    @cached_property
     def overlapping(self) -> bool:
         """Whether any two patch electrodes overlap (e.g. every position of a shifted ring
-        on one mesh); the mesher then imprints their arrangement's cells."""
+        on one mesh); the mesher then imprints their arrangement's cells.  Computed once
+        (0.2 s for the 36 electrodes of nine rings)."""
         outlines = [e.outline() for e in self.electrodes if e.pieces]   # user meshes: none
         return any(_polygons_overlap(a, b)
                    for i, a in enumerate(outlines) for b in outlines[i + 1:])
+
+    def electrodes_in_use(self, configs) -> tuple[str, ...] | None:
+        """The electrodes a solve of configurations ``configs`` uses: every electrode
+        (None), except on overlapping positions, where only the configurations' own (the
+        other positions are plain skin; all of ``configs`` must use the same ones)."""
+        if not self.overlapping:
+            return None
+        used = {frozenset(self.configuration(c)) for c in configs}
+        if len(used) != 1:
+            raise ValueError(f"configurations {list(configs)} use different positions of "
+                             f"montage {self.name!r}; solve them separately")
+        return tuple(sorted(used.pop()))
 
     def configuration(self, key: str) -> tuple[str, str, str, str]:
         if key not in self.configurations:

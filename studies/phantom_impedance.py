@@ -26,19 +26,15 @@ def phantom_impedances(phantom, frequency: float, configs=None, overrides: dict 
     t0 = time.perf_counter()
     ops = TissueOperators(phantom.tmesh, order=order)
     t1 = time.perf_counter()
-    # one system of all electrodes; a shifted montage carries overlapping positions, of
-    # which one is used at a time: one system per set of electrodes the configurations use
-    groups: dict = {None: configs}
-    if montage.overlapping:
-        groups = {}
-        for c, q in zip(configs, quads):
-            groups.setdefault(frozenset(q), []).append(c)
+    # one system serves every configuration that uses the same electrodes (all of them,
+    # except on a shifted montage's overlapping positions: one system per position)
+    groups: dict = {}
+    for c, q in zip(configs, quads):
+        groups.setdefault(frozenset(q) if montage.overlapping else None, []).append(c)
     out, solver_info = {}, []
-    for used, group in groups.items():
-        contact = {n: z for n, z in montage.contact_impedance.items()
-                   if used is None or n in used}
-        system = ElectrodeSystem(ops, contact_impedance=contact,
-                                 electrodes=None if used is None else sorted(used))
+    for group in groups.values():
+        system = ElectrodeSystem(ops, contact_impedance=montage.contact_impedance,
+                                 electrodes=montage.electrodes_in_use(group))
         z = system.transfer_impedances(gamma, [montage.configuration(c) for c in group],
                                        tol=tol, method=method)
         out.update({c: complex(v) for c, v in zip(group, np.atleast_1d(z))})

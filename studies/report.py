@@ -192,6 +192,14 @@ def regression(ds: xr.Dataset) -> list[dict]:
     return rows
 
 
+def smooth_fit_residual(x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
+    """y minus its least-squares polynomial of ``degree`` in x (x centred and scaled: a
+    well-posed fit)."""
+    t = (x - x.mean()) / np.ptp(x)
+    fit = np.polynomial.polynomial.polyfit(t, y, degree)
+    return y - np.polynomial.polynomial.polyval(t, fit)
+
+
 def smoothness(ds: xr.Dataset) -> list[dict]:
     """Rows (per phantom, R and X) of the smooth-fit residual over the step-to-step change of
     a geometry sweep (``SMOOTH_DEGREE``); empty for the other sweeps.  A curve needs at least
@@ -211,9 +219,7 @@ def smoothness(ds: xr.Dataset) -> list[dict]:
                    "n": len(x), "max_residual_ohm": np.nan, "mean_step_ohm": np.nan,
                    "ratio": np.nan, "smooth": False}
             if len(x) >= degree + 2:
-                t = (x - x.mean()) / np.ptp(x)         # centred and scaled: a well-posed fit
-                fit = np.polynomial.polynomial.polyfit(t, y, degree)
-                residual = np.abs(y - np.polynomial.polynomial.polyval(t, fit)).max()
+                residual = np.abs(smooth_fit_residual(x, y, degree)).max()
                 step = np.abs(np.diff(y)).mean()
                 ratio = residual / step if step > 0 else np.inf
                 row.update(max_residual_ohm=residual, mean_step_ohm=step, ratio=ratio,

@@ -66,9 +66,9 @@ class ConfigurationSystem:
         t0 = time.perf_counter()
         self.phantom = phantom
         self.ops = ops if ops is not None else TissueOperators(phantom.tmesh, order=order)
-        used = phantom.montage.configuration(config)       # the others are plain skin
-        contact = {n: z for n, z in phantom.montage.contact_impedance.items() if n in used}
-        self.system = ElectrodeSystem(self.ops, contact_impedance=contact, electrodes=used)
+        self.system = ElectrodeSystem(self.ops,
+                                      contact_impedance=phantom.montage.contact_impedance,
+                                      electrodes=phantom.montage.electrodes_in_use([config]))
         self.groups = {}
         for region in self.ops.stiffness:
             self.groups.setdefault(phantom.region_tissue.get(region, region), []).append(region)
@@ -248,21 +248,18 @@ def shift_sweep(points, store) -> None:
     points are missing."""
     from phantoms.montage import position_name, shifted
     c0 = time.process_time()
-    _same(points, "positions")
+    _same(points, "positions", "order")
     p0 = points[0]
     anatomy = sweeps.presets.load(p0["phantom"])
     montage = shifted(p0["montage"], anatomy, p0["positions"])
     phantom = build_phantom(anatomy, montage, sweeps.mesh_resolution(p0["resolution"]))
-    ops, shared = None, None
+    ops = TissueOperators(phantom.tmesh, order=int(p0["order"]))
+    shared = (time.process_time() - c0) / len(points)      # meshing and assembly
     for point in points:
         c1 = time.process_time()
         offset = 0.0 if point["nominal"] else point["value"]
         cs = ConfigurationSystem(phantom, position_name(point["config"], offset),
                                  int(point["order"]), ops=ops)
-        ops = cs.ops
-        if shared is None:                  # meshing and assembly, split over the points
-            shared = (time.process_time() - c0) / len(points)
-            c1 = time.process_time()
         x, _, n_it = _solve(cs, cs.coefficients(*sweeps.point_physics(point)))
         store.put(point, _result(cs.impedance(x), cs, time.process_time() - c1 + shared,
                                  iterations=n_it, positions=len(p0["positions"])))

@@ -175,6 +175,11 @@ def test_shifted_montage_names_overlap_and_developed_coordinates():
     assert m.overlapping and not montage.smartwatch(ella).overlapping
     assert len(m.electrodes) == 12 and len(m.configurations) == 18
     assert m.configuration("a@-2.5mm") == ("E1@-2.5mm", "E2@-2.5mm", "E4@-2.5mm", "E3@-2.5mm")
+    # a solve uses one position's electrodes; an ordinary montage uses all of its own
+    assert m.electrodes_in_use(["a@+10mm", "e@+10mm"]) == tuple(f"E{k}@+10mm" for k in "1234")
+    assert montage.smartwatch(ella).electrodes_in_use(["a"]) is None
+    with pytest.raises(ValueError, match="different positions"):
+        m.electrodes_in_use(["a@+10mm", "a@-2.5mm"])
     # each position is the ring at that offset: the same skin points as smartwatch(offset)
     for d in (-2.5 * MM, 10 * MM):
         alone = montage.smartwatch(ella, offset=d)
