@@ -12,9 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from skfem import MeshTet
 
-from .mesh import TissueMesh
+from .mesh import MeshTet, TissueMesh
 
 OUTER = "outer"
 
@@ -88,7 +87,9 @@ def read_mesh(source, tissues: dict[int, str] | None = None,
         raise ValueError(f"tetrahedra with tag(s) {unnamed} have no tissue name; give "
                          f"tissues={{tag: name}} (named: {tissues})")
     names = tuple(dict.fromkeys(tissues[t] for t in sorted(set(tet_tags.tolist()))))
-    tissue = np.array([names.index(tissues[t]) for t in tet_tags.tolist()], np.int64)
+    tags = np.unique(tet_tags)
+    tissue = np.array([names.index(tissues[t]) for t in tags.tolist()],
+                      np.int64)[np.searchsorted(tags, tet_tags)]
 
     used = np.unique(tets)
     remap = np.full(points.shape[0], -1, np.int64)

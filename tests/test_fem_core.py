@@ -143,3 +143,24 @@ def test_bad_inputs():
     a = ops.matrix({"skin": 0.3, "fat": 0.3, "muscle": 0.3})
     with pytest.raises(SolverError):
         solve(a, np.ones(a.shape[0]), method="amg", maxiter=2)
+
+
+def test_fast_topology_equals_scikit_fem():
+    """fem.mesh.MeshTet's facets, edges and their maps are scikit-fem's own, entity for
+    entity, on a mesh with shuffled vertex and element numbering."""
+    from skfem import MeshTet1
+
+    from fem.mesh import MeshTet
+
+    base = MeshTet1.init_tensor(*[np.linspace(0, 1, 7)] * 3)
+    rng = np.random.default_rng(3)
+    perm = rng.permutation(base.p.shape[1])
+    t = np.argsort(perm)[base.t][:, rng.permutation(base.t.shape[1])]
+    ours, theirs = MeshTet(base.p[:, perm], t), MeshTet1(base.p[:, perm], t)
+    for name in ("facets", "t2f", "edges", "t2e", "f2t", "f2e"):
+        assert np.array_equal(getattr(ours, name), getattr(theirs, name)), name
+    for sort in (True, False):
+        for got, ref in zip(MeshTet.build_entities(t, theirs.elem.refdom.facets, sort),
+                            MeshTet1.build_entities(t, theirs.elem.refdom.facets, sort)):
+            assert np.array_equal(got, ref)
+    assert np.array_equal(ours.boundary_facets(), theirs.boundary_facets())
