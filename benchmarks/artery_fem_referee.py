@@ -1,66 +1,158 @@
-"""FEM referee values of the artery's effect dZ over Supplementary Table 1's ranges.
+"""FEM referee values of the artery's effect dZ over Supplementary Table 1's ranges, with a
+mesh-refinement study and Richardson extrapolation to the converged FEM.
 
-    .venv/bin/python benchmarks/artery_fem_referee.py [--resolution quick|default|F]
-        [--out docs/results/artery_fem_quick.json]
+    .venv/bin/python benchmarks/artery_fem_referee.py [--resolutions 2 1.4 1]
+        [--out docs/results/artery_fem_referee.json] [--summary docs/results/artery_fem_converged.csv]
 
 The validation issue's secondary-field P2 FEM (`studies.slab_fem.SlabArteryFEM`: layered
 background from Hankel transforms, FEM for the artery's field only) on the nominal slab with
-one field changed at a time: blood conductivity 0.3-1.1 S/m (every row), artery radius
-0.6-3 mm (top depth kept), depth to the artery's top 3-7.5 mm, lateral offset 0-10 mm, and a
-3 mm artery 0.5 mm under the fat.  Rows {parameter, value, params, sigma_blood, dz_fem,
-tets, cpu_s} are appended to ``--out`` as they finish; a rerun computes only the missing
-rows (resumable).  Quick: about 25 CPU minutes for all 14 rows; the quick FEM is 0.1 % from
-the default resolution except for the artery 0.5 mm under the fat (quick -0.2537, default
--0.2577 ohm at 0.7 S/m).  The corrected model (analytic/artery.py) is compared with these
-in docs/artery.md and tests/test_artery.py.
+one field changed at a time (`studies.validate.artery_cases`): blood conductivity 0.3-1.1
+S/m (every row), artery radius 0.6-3 mm (top depth kept), depth to the artery's top 3-7.5
+mm, lateral offset 0-10 mm, and a 3 mm artery 0.5 mm under the fat.  Each geometry is meshed
+at every ``--resolutions`` factor (element sizes scale with it; 2 = "quick", 1 = "default").
+Rows {parameter, value, resolution, params, sigma_blood, dz_fem, tets, cpu_s} are appended
+to ``--out`` as they finish; a rerun computes only the missing rows (resumable).
+
+The summary fits dZ(h) = dZ_inf + C h^p through the three finest levels of each row
+(observed order p; no extrapolation where the last two changes differ in sign or p falls
+outside [0.5, 6]) and compares both analytical models with dZ_inf: columns ``parameter,
+value_mm_or_S_per_m, sigma_blood, dz_<res>..., order, dz_extrapolated, fem_error_estimate,
+dz_corrected, corrected_rel_diff, dz_paper, paper_rel_diff``.  ``fem_error_estimate`` is
+|dZ_inf - dZ(finest)|, the finest mesh's distance from the limit (without an order: the
+last change).
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 
 from studies.validate import ARTERY_SIGMAS
 
 SIGMAS = list(ARTERY_SIGMAS)
 
 
-def main(argv=None) -> None:
+def observed_order(h, f) -> float | None:
+    """p of f(h) = f_inf + C h^p through three (h, f), h decreasing; None when the changes
+    are not monotone or p falls outside [0.5, 6]."""
+    (h1, h2, h3), (f1, f2, f3) = h, f
+    d12, d23 = f1 - f2, f2 - f3
+    if d12 == 0 or d23 == 0 or np.sign(d12) != np.sign(d23):
+        return None
+    target = d12 / d23
+    g = lambda p: (h1 ** p - h2 ** p) / (h2 ** p - h3 ** p) - target
+    if g(0.5) * g(6.0) > 0:
+        return None
+    return brentq(g, 0.5, 6.0)
+
+
+def extrapolate(h, f) -> tuple[float | None, float]:
+    """(order, f_inf) from the three finest levels; f_inf = finest value without an order."""
+    p = observed_order(h, f)
+    if p is None:
+        return None, f[-1]
+    h2, h3 = h[-2], h[-1]
+    return p, f[-1] - (f[-2] - f[-1]) / ((h2 / h3) ** p - 1.0)
+
+
+def compute(rows, resolutions, out: Path) -> list[dict]:
     from analytic import LayeredWrist
     from studies.slab_fem import SlabArteryFEM
     from studies.validate import artery_cases
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--resolution", default="quick")
-    ap.add_argument("--out", type=Path, default=Path("artery_fem_referee.json"))
-    args = ap.parse_args(argv)
-    try:
-        resolution = float(args.resolution)
-    except ValueError:
-        resolution = args.resolution
     nominal = LayeredWrist.nominal()
     base = {k: float(np.ravel(v)[0]) for k, v in nominal.flat().items()}
-    rows = json.loads(args.out.read_text()) if args.out.exists() else []
-    done = {(r["parameter"], r["value"]) for r in rows}
-    for name, value, change in artery_cases(nominal):
-        if (name, value) in done:
+    done = {(r["parameter"], r["value"], r["resolution"]) for r in rows}
+    for resolution in resolutions:
+        for name, value, change in artery_cases(nominal):
+            if (name, value, resolution) in done:
+                continue
+            p = LayeredWrist(**{**base, **change})
+            c0 = time.process_time()
+            fem = SlabArteryFEM(p, resolution)
+            dz = fem.artery_effect(SIGMAS, [(float(p.e1), float(p.e2))])[:, 0]
+            rows.append({"parameter": name, "value": value, "resolution": resolution,
+                         "params": {k: float(np.ravel(v)[0]) for k, v in p.flat().items()},
+                         "sigma_blood": SIGMAS, "dz_fem": dz.tolist(), "tets": int(fem.n_tets),
+                         "cpu_s": round(time.process_time() - c0, 1)})
+            tmp = out.with_name(out.name + ".part")
+            tmp.write_text(json.dumps(rows, indent=1))
+            os.replace(tmp, out)
+            print(name, value, resolution, np.round(dz, 5), f"{rows[-1]['tets']} tets",
+                  f"{rows[-1]['cpu_s']} CPU s", flush=True)
+    return rows
+
+
+def summary(rows) -> list[dict]:
+    """One row per (geometry, sigma_blood): the FEM at each level, extrapolated, and both
+    analytical models against the extrapolated value."""
+    from analytic import LayeredWrist, tetrapolar_impedance
+
+    geometries: dict = {}
+    for r in rows:
+        geometries.setdefault((r["parameter"], r["value"]), []).append(r)
+    table = []
+    for (name, value), levels in geometries.items():
+        levels = sorted(levels, key=lambda r: -r["resolution"])
+        if len(levels) < 3:
             continue
-        p = LayeredWrist(**{**base, **change})
-        c0 = time.process_time()
-        fem = SlabArteryFEM(p, resolution)
-        dz = fem.artery_effect(SIGMAS, [(float(p.e1), float(p.e2))])[:, 0]
-        rows.append({"parameter": name, "value": value,
-                     "params": {k: float(np.ravel(v)[0]) for k, v in p.flat().items()},
-                     "sigma_blood": SIGMAS, "dz_fem": dz.tolist(), "tets": int(fem.n_tets),
-                     "cpu_s": round(time.process_time() - c0, 1)})
-        tmp = args.out.with_name(args.out.name + ".part")
-        tmp.write_text(json.dumps(rows, indent=1))
-        os.replace(tmp, args.out)
-        print(name, value, np.round(dz, 5), f"{rows[-1]['cpu_s']} s", flush=True)
+        h = [r["resolution"] for r in levels][-3:]
+        p = LayeredWrist(**levels[0]["params"])
+        for i, sigma in enumerate(levels[0]["sigma_blood"]):
+            f = [r["dz_fem"][i] for r in levels]
+            order, f_inf = extrapolate(h, f[-3:])
+            row = {"parameter": name,
+                   "value_mm_or_S_per_m": sigma if value is None else 1e3 * value,
+                   "sigma_blood": sigma}
+            row.update({f"dz_res{r['resolution']:g}": r["dz_fem"][i] for r in levels})
+            # without an order (changes below the solver's noise, not monotone): the
+            # last change bounds the finest level's error
+            error = abs(f_inf - f[-1]) if order is not None else abs(f[-2] - f[-1])
+            row.update({"order": order, "dz_extrapolated": f_inf, "fem_error_estimate": error})
+            for model in ("corrected", "paper"):
+                z = tetrapolar_impedance(p, model=model, sigma_blood=sigma)
+                z0 = tetrapolar_impedance(p, model=model, sigma_blood=p.sigma_muscle)
+                row[f"dz_{model}"] = float(z - z0)
+                row[f"{model}_rel_diff"] = abs(float(z - z0) - f_inf) / abs(f_inf)
+            table.append(row)
+    return table
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--resolutions", type=float, nargs="+", default=[2.0, 1.4, 1.0])
+    ap.add_argument("--out", type=Path, default=Path("artery_fem_referee.json"))
+    ap.add_argument("--summary", type=Path, default=None)
+    args = ap.parse_args(argv)
+    if any(not 0.5 <= r <= 4 for r in args.resolutions):
+        ap.error(f"--resolutions {args.resolutions}: each must lie in [0.5, 4]")
+    rows = json.loads(args.out.read_text()) if args.out.exists() else []
+    rows = compute(rows, sorted(set(args.resolutions), reverse=True), args.out)
+    table = summary([r for r in rows if r["resolution"] in args.resolutions])
+    for t in table:
+        print(f"{t['parameter']:18s} {t['value_mm_or_S_per_m']:6.3g} sigma {t['sigma_blood']:.1f}:"
+              f" FEM_inf {t['dz_extrapolated']:+.5f} (order {t['order'] or float('nan'):.2f}, "
+              f"+-{t['fem_error_estimate']:.1e}) corrected {100 * t['corrected_rel_diff']:.2f} %"
+              f" paper {100 * t['paper_rel_diff']:.1f} %")
+    if table:
+        worst = max(table, key=lambda t: t["corrected_rel_diff"])
+        print(f"corrected model: max {100 * worst['corrected_rel_diff']:.2f} % "
+              f"({worst['parameter']} {worst['value_mm_or_S_per_m']:g}, sigma "
+              f"{worst['sigma_blood']}), median "
+              f"{100 * np.median([t['corrected_rel_diff'] for t in table]):.2f} %")
+    if args.summary and table:
+        tmp = args.summary.with_name(args.summary.name + ".part")
+        with tmp.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(table[0]))
+            writer.writeheader()
+            writer.writerows(table)
+        os.replace(tmp, args.summary)
 
 
 if __name__ == "__main__":

@@ -214,27 +214,30 @@ def test_against_the_fem(name, base, change, dz_fem):
     assert artery.artery_effect(base.replace(**change)) == pytest.approx(dz_fem, rel=2e-3)
 
 
-#: dZ (ohm) from the same FEM at "quick" resolution (about 0.1 % below the default at the
-#: nominal case: -1.251297 against -1.252604), Supplementary Table 1 ranges; from the
-#: referee run /tmp/artery/artery_fem_quick.json of issue 9 (SlabArteryFEM(p, "quick"),
-#: 119k-161k tets).  (case, overrides of NOMINAL, sigma_blood, dz_fem, tolerance met)
-FEM_QUICK = [
-    ("nominal 0.3 S/m", {}, 0.3, 0.30171, 3e-3),
-    ("nominal 1.1 S/m", {}, 1.1, -2.037719, 3e-3),
-    ("radius 0.6 mm", {"artery_radius": 0.6e-3, "artery_depth": 5.1e-3}, 0.7, -0.265593, 4e-3),
-    ("radius 3 mm", {"artery_radius": 3e-3, "artery_depth": 7.5e-3}, 1.1, -9.836334, 3e-3),
-    ("top 6 mm", {"artery_depth": 7.22e-3}, 0.7, -1.153248, 3e-3),
-    ("offset 2.5 mm", {"artery_offset": 2.5e-3}, 0.9, -1.729746, 3e-3),
-    ("offset 10 mm", {"artery_offset": 10e-3}, 0.7, -0.302274, 3e-3),
-    ("radius 3 mm, top 3 mm", {"artery_radius": 3e-3, "artery_depth": 6e-3}, 0.7, -5.857211, 3e-3),
+#: dZ (ohm) of the same FEM extrapolated to zero mesh size (Richardson through resolutions
+#: 1.4, 1 and 0.7, observed orders 2.5-5; `benchmarks/artery_fem_referee.py`,
+#: docs/results/artery_fem_converged.csv, estimated remaining FEM error <= 0.04 %),
+#: Supplementary Table 1 ranges.  (case, overrides of NOMINAL, sigma_blood, dz_fem, tolerance)
+FEM_CONVERGED = [
+    ("nominal 0.3 S/m", {}, 0.3, 0.302011, 1e-3),
+    ("nominal 1.1 S/m", {}, 1.1, -2.039971, 1e-3),
+    ("radius 0.6 mm", {"artery_radius": 0.6e-3, "artery_depth": 5.1e-3}, 0.7, -0.266172, 1e-3),
+    ("radius 3 mm", {"artery_radius": 3e-3, "artery_depth": 7.5e-3}, 1.1, -9.840217, 1e-3),
+    ("top 6 mm", {"artery_depth": 7.22e-3}, 0.7, -1.153490, 1e-3),
+    ("offset 2.5 mm", {"artery_offset": 2.5e-3}, 0.9, -1.731002, 1e-3),
+    ("offset 10 mm", {"artery_offset": 10e-3}, 0.7, -0.302201, 1e-3),
+    ("radius 3 mm, top 3 mm", {"artery_radius": 3e-3, "artery_depth": 6e-3}, 0.7, -5.866701, 1e-3),
     # artery 0.5 mm under the fat: axial and transverse parts nearly cancel (dZ is a fifth
-    # of the nominal); 2.2 % relative is 0.0055 ohm, 0.44 % of the nominal dZ
-    ("top 3 mm", {"artery_depth": 4.22e-3}, 0.7, -0.253664, 2.5e-2),
+    # of the nominal); the model is 0.19, 0.46 and 0.98 % off here, its largest error
+    ("top 3 mm, 0.3 S/m", {"artery_depth": 4.22e-3}, 0.3, 0.136192, 5e-3),
+    ("top 3 mm, 0.7 S/m", {"artery_depth": 4.22e-3}, 0.7, -0.258028, 1e-2),
+    ("top 3 mm, 1.1 S/m", {"artery_depth": 4.22e-3}, 1.1, -0.205383, 1.5e-2),
 ]
 
 
-@pytest.mark.parametrize("name,change,sigma,dz_fem,tol", FEM_QUICK, ids=[r[0] for r in FEM_QUICK])
-def test_against_the_quick_fem(name, change, sigma, dz_fem, tol):
+@pytest.mark.parametrize("name,change,sigma,dz_fem,tol", FEM_CONVERGED,
+                         ids=[r[0] for r in FEM_CONVERGED])
+def test_against_the_converged_fem(name, change, sigma, dz_fem, tol):
     got = artery.artery_effect(NOMINAL.replace(sigma_blood=sigma, **change))
     assert got == pytest.approx(dz_fem, rel=tol)
 
