@@ -43,23 +43,29 @@ H_EDGE = 0.15        # mm, at the electrodes' edges (the field is singular there
 GRADING = 0.35       # largest size gradient |grad h| of the transitions
 
 
-def resolution_factors(resolution) -> tuple[float, float]:
+def resolution_factors(resolution) -> tuple[float, ...]:
     """(body, electrodes) size factors of a named resolution, of a number f (both f) or of
-    a pair (body, electrodes); factors in [0.3, 3]."""
+    a pair (body, electrodes); a triple (body, electrodes, edges) sets the electrode edges'
+    size factor on its own (default: the electrodes' factor; the edges carry the measured
+    discretisation error, docs/phantoms.md).  Factors in [0.1, 3] for the edges, [0.3, 3]
+    else."""
+    allowed = (f"allowed {', '.join(RESOLUTIONS)}, a number in [0.3, 3], a pair (body, "
+               f"electrodes) of such numbers or a triple (body, electrodes, edges) with "
+               f"edges in [0.1, 3]")
     if isinstance(resolution, str):
         if resolution not in RESOLUTIONS:
-            raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)} "
-                             f"or a number in [0.3, 3]")
+            raise ValueError(f"resolution = {resolution!r}: {allowed}")
         return RESOLUTIONS[resolution]
-    pair = tuple(resolution) if isinstance(resolution, (tuple, list)) else (resolution,) * 2
+    factors = tuple(resolution) if isinstance(resolution, (tuple, list)) else (resolution,) * 2
     try:
-        fb, fe = (float(v) for v in pair)
+        factors = tuple(float(v) for v in factors)
     except (TypeError, ValueError):
-        fb = fe = float("nan")
-    if not (0.3 <= fb <= 3 and 0.3 <= fe <= 3):
-        raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)}, a "
-                         f"number in [0.3, 3] or a pair (body, electrodes) of such numbers")
-    return fb, fe
+        factors = ()
+    ok = len(factors) in (2, 3) and all(0.3 <= f <= 3 for f in factors[:2]) and \
+        (len(factors) == 2 or 0.1 <= factors[2] <= 3)
+    if not ok:
+        raise ValueError(f"resolution = {resolution!r}: {allowed}")
+    return factors
 
 
 @dataclass
@@ -234,12 +240,12 @@ def _skin_faces_like(gmsh, keys, strict: bool = True) -> list[int]:
     return out
 
 
-def _size_fields(gmsh, anatomy, montage, fb, fe, boxes, layer_volumes, edge_curves,
+def _size_fields(gmsh, anatomy, montage, fb, fe, f_edge, boxes, layer_volumes, edge_curves,
                  electrode_faces):
     """Background mesh size (mm), the minimum of: per-structure boxes, the skin and fat
     constants graded into the muscle (body factor ``fb``), the box under the electrodes,
-    the skin within one skin thickness of the electrodes and the electrodes' edges
-    (electrode factor ``fe``)."""
+    the skin within one skin thickness of the electrodes (electrode factor ``fe``) and the
+    electrodes' edges (factor ``f_edge``)."""
     fld = gmsh.model.mesh.field
     ids = []
     h_far = H_FAR * fb
@@ -287,8 +293,12 @@ def _size_fields(gmsh, anatomy, montage, fb, fe, boxes, layer_volumes, edge_curv
     fld.setNumber(e, "Thickness", (h_far - h_el) / GRADING)
     ids.append(e)
     # through the skin under the electrodes, and graded towards their edges
+    # (the edge distance is sampled at most half an edge element apart along the curves)
+    h_edge = H_EDGE * f_edge
+    longest = max((gmsh.model.occ.getMass(1, c) for c in edge_curves), default=0.0)
     refinements = [(H_SKIN * fe, anatomy.skin_thickness / MM, "SurfacesList", electrode_faces, 60),
-                   (H_EDGE * fe, H_EDGE * fe, "CurvesList", edge_curves, 400)]
+                   (h_edge, h_edge, "CurvesList", edge_curves,
+                    max(400, int(np.ceil(2 * longest / h_edge))))]
     for h, dist, kind, entities, sampling in refinements:
         if not len(entities):
             continue
@@ -338,7 +348,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     from fem.io import read_mesh
     import meshio
 
-    fb, fe = resolution_factors(resolution)
+    fb, fe, *edges = resolution_factors(resolution)
+    f_edge = edges[0] if edges else fe
     montage.check_on_skin(anatomy)
     t0 = time.perf_counter()
     L = anatomy.length / MM
@@ -426,7 +437,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         patch_faces = list(dict.fromkeys(t for name in patches for t in electrode_faces[name]))
         edge_curves = sorted({abs(t) for _, t in gmsh.model.getBoundary(
             [(2, t) for t in patch_faces], combined=False, oriented=False)}) if patch_faces else []
-        _size_fields(gmsh, anatomy, montage, fb, fe, _structure_boxes(anatomy, fb), layers,
+        _size_fields(gmsh, anatomy, montage, fb, fe, f_edge, _structure_boxes(anatomy, fb), layers,
                      edge_curves, patch_faces)
         t1 = time.perf_counter()
         gmsh.model.mesh.generate(3)
@@ -456,7 +467,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         tmesh = _classified_patches(tmesh, anatomy, montage)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
             "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
-            "total_s": round(time.perf_counter() - t0, 2), "resolution": [fb, fe],
+            "total_s": round(time.perf_counter() - t0, 2), "resolution": [fb, fe, *edges],
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)

@@ -24,8 +24,8 @@ def _phantom_inputs(args):
 
 
 def _resolution(args):
-    """--quick, a named resolution, a mesh size factor given as a number, or a pair
-    "body,electrodes" of factors."""
+    """--quick, a named resolution, a mesh size factor given as a number, a pair
+    "body,electrodes" of factors or a triple "body,electrodes,edges"."""
     if getattr(args, "quick", False):
         return "quick"
     text = str(args.resolution)

@@ -22,7 +22,7 @@ A study file (TOML; lengths in mm, as the presets)::
     montage = "smartwatch"              # optional: phantoms.montage.names()
     config = "a"                        # optional: the montage's drive/sense configuration
     frequency_hz = 50e3                 # optional (ignored by the frequency sweep)
-    resolution = "default"              # optional: quick | default | fine | "f" | "fb,fe"
+    resolution = "default"              # optional: quick | default | fine | "f" | "fb,fe" | "fb,fe,fedge"
     order = 1                           # optional: Lagrange order 1 or 2
     # the values, in the sweep's unit: values_hz (frequency), values_mm (shift, depth
     # change, radius) or values_s_per_m (blood conductivity); a list, or a table
@@ -127,7 +127,7 @@ def canonical(value: float) -> float:
 
 def mesh_resolution(resolution: str):
     """What `phantoms.wrist.build_wrist` takes for a study's resolution string: a name, a
-    number "f" or a pair "fb,fe"."""
+    number "f", a pair "fb,fe" or a triple "fb,fe,fedge" (edges' own factor)."""
     from phantoms.wrist import RESOLUTIONS, resolution_factors
     text = str(resolution)
     if text in RESOLUTIONS:
@@ -142,7 +142,8 @@ def mesh_resolution(resolution: str):
         resolution_factors(value)
     except ValueError:
         raise ValueError(f"resolution = {resolution!r}: allowed {', '.join(RESOLUTIONS)}, a "
-                         f"number in [0.3, 3] or \"body,electrodes\" (two such numbers)") from None
+                         f"number in [0.3, 3], \"body,electrodes\" (two such numbers) or "
+                         f"\"body,electrodes,edges\" (edges in [0.1, 3])") from None
     return value
 
 

@@ -275,3 +275,45 @@ def test_exported_mesh_reads_back_as_a_user_phantom(ella_quick, tmp_path):
     assert abs(z_user - z_preset) < 1e-7 * abs(z_preset)
     with pytest.raises(ValueError, match="not a tissue"):
         phantom_from_mesh(path)
+
+
+def test_resolution_factors_and_their_errors():
+    from phantoms.wrist import resolution_factors
+    assert resolution_factors("default") == (2.2, 1.0)
+    assert resolution_factors(1.5) == (1.5, 1.5)
+    assert resolution_factors((2.2, 1.0, 0.33)) == (2.2, 1.0, 0.33)
+    for bad in ("coarse", (5, 1), (2.2, 1.0, 0.05), (1, 1, 1, 1), "x,y"):
+        with pytest.raises(ValueError, match="resolution"):
+            resolution_factors(bad)
+
+
+def _patch_rim_lengths(tmesh, name):
+    """Lengths (mm) of the mesh edges on the rim of patch ``name``."""
+    tri = np.sort(tmesh.mesh.facets[:, tmesh.patches[name]], axis=0)
+    edges = np.hstack([tri[[0, 1]], tri[[1, 2]], tri[[0, 2]]])
+    unique, count = np.unique(edges, axis=1, return_counts=True)
+    rim = unique[:, count == 1]
+    p = tmesh.mesh.p
+    return np.linalg.norm(p[:, rim[0]] - p[:, rim[1]], axis=0) / MM
+
+
+def test_edge_factor_refines_only_the_electrode_edges(tmp_path):
+    """A third resolution factor sets the electrode edges' element size on its own
+    (H_EDGE x factor along the rim; the rest of the mesh keeps the electrodes' factor)."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    from wrist_tiny import write_tiny
+
+    from phantoms.wrist import H_EDGE, build_wrist
+    anatomy = presets.load(write_tiny(tmp_path))
+    ring = montage.smartwatch(anatomy)
+    coarse = build_wrist(anatomy, ring, (2.2, 2.2))
+    sharp = build_wrist(anatomy, ring, (2.2, 2.2, 1.0))
+    name = ring.electrodes[0].name
+    rim_coarse = np.median(_patch_rim_lengths(coarse.tmesh, name))
+    rim_sharp = np.median(_patch_rim_lengths(sharp.tmesh, name))
+    assert rim_coarse == pytest.approx(2.2 * H_EDGE, rel=0.35)
+    assert rim_sharp == pytest.approx(H_EDGE, rel=0.35)
+    assert sharp.info["resolution"] == [2.2, 2.2, 1.0]
+    # local to the rims (on this tiny segment the ring is a large part of the mesh)
+    assert sharp.info["tetrahedra"] < 2 * coarse.info["tetrahedra"]
