@@ -31,34 +31,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
+from studies.convergence import richardson
 from studies.validate import ARTERY_SIGMAS
 
 SIGMAS = list(ARTERY_SIGMAS)
-
-
-def observed_order(h, f) -> float | None:
-    """p of f(h) = f_inf + C h^p through three (h, f), h decreasing; None when the changes
-    are not monotone or p falls outside [0.5, 6]."""
-    (h1, h2, h3), (f1, f2, f3) = h, f
-    d12, d23 = f1 - f2, f2 - f3
-    if d12 == 0 or d23 == 0 or np.sign(d12) != np.sign(d23):
-        return None
-    target = d12 / d23
-    g = lambda p: (h1 ** p - h2 ** p) / (h2 ** p - h3 ** p) - target
-    if g(0.5) * g(6.0) > 0:
-        return None
-    return brentq(g, 0.5, 6.0)
-
-
-def extrapolate(h, f) -> tuple[float | None, float]:
-    """(order, f_inf) from the three finest levels; f_inf = finest value without an order."""
-    p = observed_order(h, f)
-    if p is None:
-        return None, f[-1]
-    h2, h3 = h[-2], h[-1]
-    return p, f[-1] - (f[-2] - f[-1]) / ((h2 / h3) ** p - 1.0)
 
 
 def compute(rows, resolutions, out: Path) -> list[dict]:
@@ -106,14 +83,11 @@ def summary(rows) -> list[dict]:
         p = LayeredWrist(**levels[0]["params"])
         for i, sigma in enumerate(levels[0]["sigma_blood"]):
             f = [r["dz_fem"][i] for r in levels]
-            order, f_inf = extrapolate(h, f[-3:])
+            order, f_inf, error = richardson(h, f)
             row = {"parameter": name,
                    "value_mm_or_S_per_m": sigma if value is None else 1e3 * value,
                    "sigma_blood": sigma}
             row.update({f"dz_res{r['resolution']:g}": r["dz_fem"][i] for r in levels})
-            # without an order (changes below the solver's noise, not monotone): the
-            # last change bounds the finest level's error
-            error = abs(f_inf - f[-1]) if order is not None else abs(f[-2] - f[-1])
             row.update({"order": order, "dz_extrapolated": f_inf, "fem_error_estimate": error})
             for model in ("corrected", "paper"):
                 z = tetrapolar_impedance(p, model=model, sigma_blood=sigma)

@@ -21,20 +21,21 @@ def phantom_impedances(phantom, frequency: float, configs=None, overrides: dict 
     gives contact impedances (complete electrode model)."""
     montage = phantom.montage
     configs = list(montage.configurations) if configs is None else list(configs)
-    quads = [montage.configuration(c) for c in configs]
+    # one system serves every configuration that uses the same electrodes (all of them,
+    # except on a shifted montage's overlapping positions: one system per position);
+    # unknown configuration names fail here, before any assembly
+    groups: dict = {}
+    for c in configs:
+        montage.configuration(c)
+        groups.setdefault(montage.electrodes_in_use([c]), []).append(c)
     gamma = phantom.admittivities(frequency, overrides)
     t0 = time.perf_counter()
     ops = TissueOperators(phantom.tmesh, order=order)
     t1 = time.perf_counter()
-    # one system serves every configuration that uses the same electrodes (all of them,
-    # except on a shifted montage's overlapping positions: one system per position)
-    groups: dict = {}
-    for c, q in zip(configs, quads):
-        groups.setdefault(frozenset(q) if montage.overlapping else None, []).append(c)
     out, solver_info = {}, []
-    for group in groups.values():
+    for used, group in groups.items():
         system = ElectrodeSystem(ops, contact_impedance=montage.contact_impedance,
-                                 electrodes=montage.electrodes_in_use(group))
+                                 electrodes=used)
         z = system.transfer_impedances(gamma, [montage.configuration(c) for c in group],
                                        tol=tol, method=method)
         out.update({c: complex(v) for c, v in zip(group, np.atleast_1d(z))})

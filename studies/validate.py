@@ -32,6 +32,7 @@ import numpy as np
 
 from analytic import LayeredWrist, surface_potential, tetrapolar_impedance
 
+from .convergence import richardson
 from .outputs import write_atomically
 from .slab_fem import SlabArteryFEM, layered_fem, layered_impedance
 
@@ -171,11 +172,10 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0,
         if "nominal" in cases:
             rows.append(_row("nominal", "resolution", levels[-1], z_an, z_layer + values[-1],
                              dz_an, values[-1]))
-        f1, f2, f3 = values
-        ratio = levels[0] / levels[1]
-        order = np.log(abs((f1 - f2) / (f2 - f3))) / np.log(ratio) if f2 != f3 else np.inf
-        extrapolated = f3 + (f3 - f2) / (ratio ** order - 1) if np.isfinite(order) else f3
-        disc_error = abs(f3 - extrapolated) / abs(extrapolated)
+        order, extrapolated, error = richardson(levels, values)
+        order = np.nan if order is None else order
+        f3 = values[-1]
+        disc_error = error / abs(extrapolated)
         if "convergence" in cases:
             for level, value in zip(levels, values):
                 rows.append(_row("convergence", "resolution", level, z_an, z_layer + value,
@@ -184,7 +184,7 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0,
                              dz_an, extrapolated))
         meta.update(observed_order=float(order), richardson_dz_ohm=float(extrapolated),
                     discretisation_error_dz=float(disc_error),
-                    discretisation_error_z=float(abs(f3 - extrapolated) / abs(z_layer + extrapolated)))
+                    discretisation_error_z=float(error / abs(z_layer + extrapolated)))
         log(f"convergence: observed order {order:.2f}, Richardson dZ = {extrapolated:.6f} ohm, "
             f"estimated error of dZ {100 * disc_error:.3f} % (of Z {100 * meta['discretisation_error_z']:.5f} %)")
 

@@ -164,3 +164,16 @@ def test_fast_topology_equals_scikit_fem():
                             MeshTet1.build_entities(t, theirs.elem.refdom.facets, sort)):
             assert np.array_equal(got, ref)
     assert np.array_equal(ours.boundary_facets(), theirs.boundary_facets())
+
+
+def test_richardson_recovers_a_known_limit_and_order():
+    """studies.convergence against f(h) = 1 + 2 h^p on uneven ratios; non-monotone changes
+    give no order and the last change as the error bound."""
+    from studies.convergence import richardson
+    h = [2.0, 1.4, 1.0, 0.7]
+    for p in (1.0, 2.0, 4.0):
+        order, limit, error = richardson(h, [1 + 2 * x ** p for x in h])
+        assert order == pytest.approx(p, rel=1e-8)
+        assert limit == pytest.approx(1.0, abs=1e-10)
+        assert error == pytest.approx(2 * 0.7 ** p, rel=1e-8)
+    assert richardson([1.4, 1.0, 0.7], [1.0, 1.2, 1.1]) == (None, 1.1, pytest.approx(0.1))

@@ -300,8 +300,6 @@ def _patch_rim_lengths(tmesh, name):
 def test_edge_factor_refines_only_the_electrode_edges(tmp_path):
     """A third resolution factor sets the electrode edges' element size on its own
     (H_EDGE x factor along the rim; the rest of the mesh keeps the electrodes' factor)."""
-    import sys
-    sys.path.insert(0, str(Path(__file__).parent))
     from wrist_tiny import write_tiny
 
     from phantoms.wrist import H_EDGE, build_wrist
