@@ -111,13 +111,29 @@ class ElectrodeSystem:
         self.size = self.n_field + len(self.cem)
 
     def coarse_space(self):
-        """The operators' P1 coarse space carried over to the reduced unknowns: merged
-        (shunt) unknowns take the mean over their patch, CEM potentials stay as they are."""
+        """The operators' P1 coarse space carried over to the reduced unknowns.  A shunt
+        patch's P1 vertices merge into one coarse unknown, as its fine dofs do; CEM
+        potentials stay as they are.  (Keeping the patch vertices apart made every one of
+        them couple with every other through the merged fine unknown: dense blocks whose
+        size grew with the square of the patch's vertex count, 25.8M nonzeros for a P1
+        space of 74k vertices on the tiny segment.)"""
         p = self.ops.coarse_space()
         if p is None:
             return None
+        mesh = self.ops.tmesh.mesh
+        n_vertices = p.shape[1]
+        patch_of_vertex = np.full(n_vertices, -1)
+        for j, name in enumerate(self.shunts):
+            patch_of_vertex[np.unique(mesh.facets[:, self.ops.tmesh.patch(name)])] = j
+        free = np.flatnonzero(patch_of_vertex < 0)
+        column = np.empty(n_vertices, dtype=np.int64)
+        column[free] = np.arange(free.size)
+        on_patch = patch_of_vertex >= 0
+        column[on_patch] = free.size + patch_of_vertex[on_patch]
+        merge = sp.csr_matrix((np.ones(n_vertices), (np.arange(n_vertices), column)),
+                              shape=(n_vertices, free.size + len(self.shunts)))
         counts = np.asarray(self.prolong.sum(axis=0)).ravel()
-        field = sp.diags(1 / counts) @ self.prolong.T @ p
+        field = sp.diags(1 / counts) @ self.prolong.T @ (p @ merge)
         return sp.block_diag([field, sp.eye(len(self.cem))]).tocsr() if self.cem else field.tocsr()
 
     @property

@@ -85,6 +85,30 @@ def test_shunt_limit_and_contact_terms_on_patches(skin_patches):
     assert np.all(gaps[1] < 1e-4) and np.all(gaps[1] < 0.2 * gaps[0])
 
 
+def test_coarse_space_merges_each_perfect_conductor_patch(skin_patches):
+    """The P1 coarse space of the p-multigrid merges a shunt patch's vertices into one
+    unknown, as the fine space merges its dofs: the coarse Galerkin matrix is then no
+    denser than that of the operators without electrodes (kept apart, every patch vertex
+    coupled with every vertex next to the patch), it interpolates constants, and the
+    AMG-preconditioned solve equals the direct one."""
+    gamma = {"muscle": 0.35, "skin": 0.01 + 0.02j}
+    es = ElectrodeSystem(skin_patches)
+    cs = es.coarse_space()
+    mesh = skin_patches.tmesh.mesh
+    on_patches = np.unique(np.concatenate([mesh.facets[:, skin_patches.tmesh.patch(n)].ravel()
+                                           for n in skin_patches.tmesh.patches]))
+    assert cs.shape == (es.n_field, mesh.nvertices - on_patches.size + 4)
+    assert np.allclose(cs.sum(axis=1), 1.0)
+    a = es.matrix({t: abs(g) for t, g in gamma.items()}, 2)
+    p = skin_patches.coarse_space()
+    plain = (p.T @ skin_patches.matrix({t: abs(g) for t, g in gamma.items()}, 2) @ p).tocsr()
+    assert (cs.T @ a @ cs).tocsr().nnz <= plain.nnz
+    configs = [("I+", "I-", "V+", "V-"), ("I+", "V+", "V-", "I-")]
+    amg = es.transfer_impedances(gamma, configs, method="amg", tol=1e-12)
+    direct = es.transfer_impedances(gamma, configs, method="direct")
+    assert np.max(np.abs(amg - direct) / np.abs(direct)) < 1e-9
+
+
 def _uniform_flux_two_terminal(ops, gamma, plus, minus):
     """The 'gap model' (uniform current density under each patch, potential averaged over
     it), computed with the operators alone: an upper bound for the CEM (Thomson)."""
