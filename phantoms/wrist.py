@@ -35,7 +35,11 @@ from .montage import Montage
 #: electrodes) and the skin and fat under the electrodes scale separately, because the
 #: measured error lives at the electrodes (the body at 2.2 already changes the smartwatch
 #: impedances by less than 0.1 %; docs/phantoms.md)
-RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (1.6, 0.67)}
+#: named (body, electrodes[, edges]) size factors.  fine refines the electrode edges alone,
+#: to 0.0333 mm (H_EDGE x 0.2222222, the level measured): there the smartwatch R and X of
+#: every preset are within 1 % of their limit in the edge size (docs/phantoms.md); the body,
+#: skin and box sizes move them by less than 0.1 %
+RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (2.2, 1.0, 0.2222222)}
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes
 H_SKIN = 0.3         # mm, the skin within one skin thickness of an electrode

@@ -85,7 +85,10 @@ def add_commands(sub) -> None:
                        help=f"electrode layout: {', '.join(montages.names())}")
         p.add_argument("--offset-mm", type=float, default=0.0,
                        help="lateral shift of the electrodes along the skin (mm)")
-        p.add_argument("--resolution", default="default", help="quick, default, fine or a size factor f scaling all mesh sizes (docs/phantoms.md)")
+        p.add_argument("--resolution", default="default",
+                       help="quick, default, fine (electrode edges 0.033 mm: within 1 %% of "
+                            "the mesh limit), a size factor f, BODY,ELECTRODES or "
+                            "BODY,ELECTRODES,EDGES factors (docs/phantoms.md)")
         p.add_argument("--quick", action="store_true", help="same as --resolution quick")
 
     phantom = sub.add_parser("phantom", help="mesh a wrist preset with a montage; writes the "
