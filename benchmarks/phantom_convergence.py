@@ -119,7 +119,9 @@ def _write_json(path: Path, obj) -> None:
 def edge_extrapolation(rows: list[dict]) -> dict | None:
     """Richardson in the electrode-edge size through the last three levels when only their
     edge factor differs; prints and returns {config: {"R"|"X": (order, limit, [distance of
-    each level from the limit, %])}}."""
+    each level from the limit, %], error bound of the finest level, %)}}.  Without an
+    order (changes not monotone, below the noise) the limit is the finest value and its
+    bound the last change."""
     from phantoms.wrist import H_EDGE, resolution_factors
     if len(rows) < 3:
         return None
@@ -136,11 +138,13 @@ def edge_extrapolation(rows: list[dict]) -> dict | None:
         out[c] = {}
         for k, name in ((0, "R"), (1, "X")):
             values = [r["z"][c][k] for r in rows[-3:]]
-            p, limit, _ = richardson(h, values)
+            p, limit, bound = richardson(h, values)
             dist = [100 * abs(v - limit) / abs(limit) for v in values]
-            out[c][name] = (p, limit, dist)
+            bound = 100 * bound / abs(limit)
+            out[c][name] = (p, limit, dist, bound)
             print(f"  {c} {name}: order {'-' if p is None else f'{p:.2f}'}, limit {limit:.3f}, "
-                  f"levels " + " / ".join(f"{d:.2f} %" for d in dist))
+                  f"levels " + " / ".join(f"{d:.2f} %" for d in dist)
+                  + f", finest within {bound:.2f} %")
     return out
 
 
