@@ -31,14 +31,12 @@ import numpy as np
 from .anatomy import MM, WristAnatomy
 from .montage import Montage
 
-#: (body, electrodes) size factors: the body (muscle, structures, layers away from the
-#: electrodes) and the skin and fat under the electrodes scale separately, because the
-#: measured error lives at the electrodes (the body at 2.2 already changes the smartwatch
-#: impedances by less than 0.1 %; docs/phantoms.md)
-#: named (body, electrodes[, edges]) size factors.  fine refines the electrode edges alone,
-#: to 0.0333 mm (H_EDGE x 0.2222222, the level measured): there the smartwatch R and X of
-#: every preset are within 1 % of their limit in the edge size (docs/phantoms.md); the body,
-#: skin and box sizes move them by less than 0.1 %
+#: named (body, electrodes[, edges]) size factors: the body (muscle, structures, layers
+#: away from the electrodes) and the skin and fat under the electrodes scale separately,
+#: because the measured error lives at the electrodes (the body at 2.2 already changes the
+#: smartwatch impedances by less than 0.1 %), and within it at the electrode edges: fine
+#: refines them alone, to 0.0333 mm (H_EDGE x 0.2222222, the level measured), where the
+#: smartwatch R and X of every preset are within 1 % of their mesh limit (docs/phantoms.md)
 RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (2.2, 1.0, 0.2222222)}
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes
