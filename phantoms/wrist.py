@@ -36,7 +36,8 @@ from .montage import Montage
 #: because the measured error lives at the electrodes (the body at 2.2 already changes the
 #: smartwatch impedances by less than 0.1 %), and within it at the electrode edges: fine
 #: refines them alone, to 0.0333 mm (H_EDGE x 0.2222222, the level measured), where the
-#: smartwatch R and X of every preset are within 1 % of their mesh limit (docs/phantoms.md)
+#: smartwatch |Z| of every preset is within 0.5 % of its mesh limit, R 0.2 %, X 0.8 %
+#: (1.8 % for the small X of the opposite pairs; docs/phantoms.md)
 RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (2.2, 1.0, 0.2222222)}
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes

@@ -86,8 +86,8 @@ def add_commands(sub) -> None:
         p.add_argument("--offset-mm", type=float, default=0.0,
                        help="lateral shift of the electrodes along the skin (mm)")
         p.add_argument("--resolution", default="default",
-                       help="quick, default, fine (electrode edges 0.033 mm: within 1 %% of "
-                            "the mesh limit), a size factor f, BODY,ELECTRODES or "
+                       help="quick, default, fine (electrode edges 0.033 mm: |Z| within 1 %% "
+                            "of the mesh limit), a size factor f, BODY,ELECTRODES or "
                             "BODY,ELECTRODES,EDGES factors (docs/phantoms.md)")
         p.add_argument("--quick", action="store_true", help="same as --resolution quick")
 
