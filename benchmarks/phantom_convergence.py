@@ -111,9 +111,8 @@ def main(argv=None) -> None:
 
 
 def _write_json(path: Path, obj) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1))
-    tmp.replace(path)
+    from studies.outputs import write_atomically
+    write_atomically(path, lambda tmp: Path(tmp).write_text(json.dumps(obj, indent=1)))
 
 
 def edge_extrapolation(rows: list[dict]) -> dict | None:
