@@ -105,8 +105,6 @@ def main(argv=None) -> None:
             parts.append(f"{c} {100 * dz:5.2f} % ({100 * (x - x0) / x0:+.2f} %, "
                          f"{100 * (y - y0) / abs(y0):+.2f} %)")
         print(f"  {r['resolution']!s:>7}: " + "  ".join(parts))
-
-
     edge_extrapolation(rows)
 
 
@@ -121,11 +119,10 @@ def edge_extrapolation(rows: list[dict]) -> dict | None:
     each level from the limit, %], error bound of the finest level, %)}}.  Without an
     order (changes not monotone, below the noise) the limit is the finest value and its
     bound the last change."""
-    from phantoms.wrist import H_EDGE, resolution_factors
+    from phantoms.wrist import H_EDGE, size_factors
     if len(rows) < 3:
         return None
-    factors = [resolution_factors(r["resolution"]) for r in rows[-3:]]
-    full = [f if len(f) == 3 else (*f, f[1]) for f in factors]
+    full = [size_factors(r["resolution"]) for r in rows[-3:]]
     if len({f[:2] for f in full}) != 1 or len({f[2] for f in full}) != 3:
         return None
     from studies.convergence import richardson

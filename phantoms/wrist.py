@@ -71,6 +71,13 @@ def resolution_factors(resolution) -> tuple[float, ...]:
     return factors
 
 
+def size_factors(resolution) -> tuple[float, float, float]:
+    """(body, electrodes, edges) factors of any resolution: the edges take the electrodes'
+    factor unless a triple sets them."""
+    fb, fe, *edges = resolution_factors(resolution)
+    return fb, fe, edges[0] if edges else fe
+
+
 @dataclass
 class WristPhantom:
     """A meshed wrist: the `TissueMesh`, what it was built from, and its CAD volumes."""
@@ -351,8 +358,7 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     from fem.io import read_mesh
     import meshio
 
-    fb, fe, *edges = resolution_factors(resolution)
-    f_edge = edges[0] if edges else fe
+    fb, fe, f_edge = size_factors(resolution)
     montage.check_on_skin(anatomy)
     t0 = time.perf_counter()
     L = anatomy.length / MM
@@ -470,7 +476,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         tmesh = _classified_patches(tmesh, anatomy, montage)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
             "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
-            "total_s": round(time.perf_counter() - t0, 2), "resolution": [fb, fe, *edges],
+            "total_s": round(time.perf_counter() - t0, 2),
+            "resolution": list(resolution_factors(resolution)),
             "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)

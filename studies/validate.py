@@ -174,7 +174,6 @@ def validation_rows(quick: bool, log=print, resolution: float = 1.0,
                              dz_an, values[-1]))
         order, extrapolated, error = richardson(levels, values)
         order = np.nan if order is None else order
-        f3 = values[-1]
         disc_error = error / abs(extrapolated)
         if "convergence" in cases:
             for level, value in zip(levels, values):
