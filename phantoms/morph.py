@@ -8,6 +8,10 @@ centre for a new radius, a translation for a new depth; the venae comitantes tra
 with their artery).  The displacement is extended into the muscle by a harmonic (Laplace)
 extension on the tetrahedra, stiffened by 1/volume so that small elements move rigidly,
 with every other interface and the skin fixed; nodes on the cut ends slide in their plane.
+The move is made in ``STEPS`` increments, each extension weighted by the volumes the last
+one left (pseudo-elastic: an element squeezed by one increment is stiffer in the next; on
+the presets at default resolution a 1 mm depth change from the middle of the depth sweep
+inverted 1-5 elements in one step and none in four, docs/studies.md).
 Then the elements are checked: an inverted one, or one whose quality falls below
 ``min_quality`` (for an element already below it: below half its own quality), raises
 `MorphError` (the change is too large for this mesh: remesh, or morph from a closer mesh).
@@ -29,6 +33,8 @@ from .anatomy import MM, WristAnatomy
 #: default smallest allowed element quality (normalised radius ratio) after a morph (an
 #: absolute floor would refuse every morph of a mesh with one sliver anywhere)
 MIN_QUALITY = 0.01
+#: increments of a morph (each a harmonic extension on the mesh the previous one left)
+STEPS = 4
 
 
 class MorphError(ValueError):
@@ -110,11 +116,16 @@ def _moved_mesh(mesh, p):
     return moved
 
 
-def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALITY):
+def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALITY,
+                  steps: int = STEPS):
     """A copy of ``phantom`` (a `phantoms.wrist.WristPhantom`) with its mesh moved to
     ``anatomy`` (which may differ in its arteries only; validated by its constructor) and
-    that anatomy and its CAD volumes; the montage stays.  `MorphError` when an element
-    inverts or its quality falls below ``min_quality``."""
+    that anatomy and its CAD volumes; the montage stays.  The move is made in ``steps``
+    equal increments, each extension weighted by the element volumes it starts from (a
+    pseudo-elastic morph: elements squeezed by one increment stiffen for the next).
+    `MorphError` when an element inverts or its quality falls below ``min_quality``."""
+    if not (isinstance(steps, (int, np.integer)) and 1 <= steps <= 100):
+        raise ValueError(f"steps = {steps!r}: allowed an integer from 1 to 100")
     from fem.mesh import TissueMesh
 
     from .wrist import WristPhantom, tet_quality
@@ -149,9 +160,13 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     only_muscle = np.ones(mesh.nvertices, bool)
     only_muscle[mesh.t[:, tm.tissue != names.index("muscle")].ravel()] = False
     free = np.flatnonzero(only_muscle & ~prescribed)
-    disp = _harmonic_extension(mesh, muscle, disp, free)
     new_p = p.copy()
-    new_p[1:] += disp.T
+    current = mesh
+    for _ in range(steps):
+        step = _harmonic_extension(current, muscle, disp / steps, free)
+        new_p[1:] += step.T
+        current = _moved_mesh(mesh, new_p)
+    disp = (new_p - p)[1:].T
     v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
     quality = tet_quality(new_p, mesh.t)

@@ -58,7 +58,11 @@ def test_demo_writes_table_and_figure(tmp_path):
     assert not list((tmp_path / "demo").glob("*.part"))
 
 
+@pytest.mark.slow
 def test_validate_quick_writes_all_outputs(tmp_path):
+    """The validate command end to end (133 s, the largest CI test: slow since 2026-12-17;
+    its analytic-vs-FEM checks run in CI through tests/test_fem_layered.py and
+    tests/test_artery.py)."""
     import xarray as xr
 
     out = tmp_path / "val"

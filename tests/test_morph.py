@@ -72,6 +72,22 @@ def test_depth_morph_moves_artery_and_veins_by_the_change(phantom):
         phantom.mesh_volumes()["radial_artery"], rel=1e-12)
 
 
+def test_increments_keep_a_large_depth_morph_better_shaped(phantom):
+    """The pseudo-elastic increments (phantoms.morph.STEPS): a 3 mm deeper artery on the
+    tiny wrist leaves a worst element of quality 0.0105 in four increments against 0.0083
+    in one (measured; a regular tetrahedron has 1), and the artery lands at the same place."""
+    from phantoms.wrist import tet_quality
+    a = phantom.anatomy
+    target = with_radial_artery(a, depth=a.artery("radial_artery").depth + 3.0 * MM)
+    one, four = (morph_phantom(phantom, target, min_quality=0.0, steps=n) for n in (1, 4))
+    q1, q4 = (tet_quality(m.tmesh.mesh.p, m.tmesh.mesh.t).min() for m in (one, four))
+    assert q4 > 1.15 * q1
+    assert _centroid_z(four, "radial_artery") == pytest.approx(
+        _centroid_z(one, "radial_artery"), abs=1e-12)
+    with pytest.raises(ValueError, match="steps = 0"):
+        morph_phantom(phantom, target, steps=0)
+
+
 def test_morph_guards(phantom):
     a = phantom.anatomy
     with pytest.raises(MorphError, match="too large for this mesh"):
