@@ -13,7 +13,7 @@ one left (pseudo-elastic: an element squeezed by one increment is stiffer in the
 the presets at default resolution a 1 mm depth change from the middle of the depth sweep
 inverted 1-5 elements in one step and none in four, docs/studies.md).
 Then the elements are checked: an inverted one, or one whose quality falls below
-``min_quality`` (for an element already below it: below half its own quality), raises
+``min_quality`` and below half its own quality, raises
 `MorphError` (the change is too large for this mesh: remesh, or morph from a closer mesh).
 
 The morphed equal-area polygon keeps its side count, so its area is exactly pi r^2 of the
@@ -171,18 +171,20 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
     quality = tet_quality(new_p, mesh.t)
     q_min = float(quality.min())
-    # an element that met min_quality must still meet it; one that was already below it
-    # (gmsh leaves a few slivers anywhere in the mesh) may lose at most half its quality;
+    # no element may fall below min_quality, nor lose more than half its quality: an
+    # element of the mesh below twice min_quality (gmsh leaves a few slivers anywhere)
+    # keeps half its own; the floor is continuous in the old quality (a step at
+    # min_quality refused a 0.0107 -> 0.0099 element and remeshed a depth sweep point);
     # only the elements now below min_quality need their old quality
     low = np.flatnonzero(quality < min_quality)
     q_old = tet_quality(p, mesh.t[:, low])
-    floor = np.where(q_old >= min_quality, min_quality, 0.5 * q_old)
+    floor = np.minimum(min_quality, 0.5 * q_old)
     degraded = int(np.count_nonzero(quality[low] < floor))
     moved = sorted(changed)
     if inverted or degraded:
         raise MorphError(f"morph of {', '.join(moved)} is too large for this mesh: "
                          f"{inverted} inverted elements, {degraded} below the allowed quality "
-                         f"(>= {min_quality:g}, or half its own for an element already below "
+                         f"(>= {min_quality:g}, or half its own for an element below twice "
                          f"that; min quality {q_min:.3g}, the mesh had "
                          f"{float(tet_quality(p, mesh.t).min()):.3g}); "
                          f"mesh the new anatomy instead, or morph from a closer one")

@@ -101,7 +101,7 @@ def test_morph_tolerates_slivers_it_does_not_degrade(phantom):
     """Elements already below min_quality away from the artery do not refuse a small morph
     (an absolute floor on the whole mesh refused every morph of a default-resolution preset
     mesh with one sliver: four new meshes and steps in its radius curve), while an element
-    that met the floor may not fall below it."""
+    may not fall below the floor and lose more than half its quality."""
     from phantoms.wrist import tet_quality
     mesh = phantom.tmesh.mesh
     q = tet_quality(mesh.p, mesh.t)
@@ -113,11 +113,19 @@ def test_morph_tolerates_slivers_it_does_not_degrade(phantom):
     assert q.min() < floor                       # ... but the mesh has slivers below it
     m = morph_phantom(phantom, target, min_quality=floor)
     assert m.info["min_quality"] == pytest.approx(q.min(), rel=1e-12)
-    # a floor that a degraded element met before the morph and not after: refused
-    degraded = np.flatnonzero(q_free < q - 1e-9)
-    e = degraded[np.argmin(q_free[degraded])]
+    # an element that keeps more than half its quality never refuses: the floor is
+    # continuous in its old quality (a step at min_quality refused 0.0107 -> 0.0099)
+    e = np.argmin(q_free / q)
+    assert q_free[e] > 0.5 * q[e]
+    morph_phantom(phantom, target, min_quality=float(q[e]))
+    # an element that lost more than half and fell below the floor refuses the morph
+    deeper = with_radial_artery(phantom.anatomy, depth=phantom.anatomy.artery(
+        "radial_artery").depth + 3.0 * MM)
+    q_deep = tet_quality(morph_phantom(phantom, deeper, min_quality=0.0).tmesh.mesh.p, mesh.t)
+    e = np.argmin(q_deep / q)
+    assert q_deep[e] < 0.5 * q[e]
     with pytest.raises(MorphError, match="below the allowed quality"):
-        morph_phantom(phantom, target, min_quality=float(q[e]))
+        morph_phantom(phantom, deeper, min_quality=float(0.5 * (q_deep[e] + 0.5 * q[e])))
 
 
 @pytest.mark.slow
