@@ -10,8 +10,9 @@ extension on the tetrahedra, stiffened by 1/volume so that small elements move r
 with every other interface and the skin fixed; nodes on the cut ends slide in their plane.
 The move is made in ``STEPS`` increments, each extension weighted by the volumes the last
 one left (pseudo-elastic: an element squeezed by one increment is stiffer in the next; on
-the presets at default resolution a 1 mm depth change from the middle of the depth sweep
-inverted 1-5 elements in one step and none in four, docs/studies.md).
+the presets at default resolution, 1 mm depth changes up and down from the middle of the
+depth sweep inverted elements in 6 of 8 cases in one step, in 2 of 8 in four;
+docs/studies.md).
 Then the elements are checked: an inverted one, or one whose quality falls below
 ``min_quality`` and below half its own quality, raises
 `MorphError` (the change is too large for this mesh: remesh, or morph from a closer mesh).
@@ -123,7 +124,8 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     that anatomy and its CAD volumes; the montage stays.  The move is made in ``steps``
     equal increments, each extension weighted by the element volumes it starts from (a
     pseudo-elastic morph: elements squeezed by one increment stiffen for the next).
-    `MorphError` when an element inverts or its quality falls below ``min_quality``."""
+    `MorphError` when an element inverts or its quality falls below ``min_quality`` and
+    below half its own."""
     if not (isinstance(steps, (int, np.integer)) and 1 <= steps <= 100):
         raise ValueError(f"steps = {steps!r}: allowed an integer from 1 to 100")
     from fem.mesh import TissueMesh
