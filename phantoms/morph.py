@@ -162,12 +162,11 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
     only_muscle = np.ones(mesh.nvertices, bool)
     only_muscle[mesh.t[:, tm.tissue != names.index("muscle")].ravel()] = False
     free = np.flatnonzero(only_muscle & ~prescribed)
-    new_p = p.copy()
-    current = mesh
+    new_mesh = mesh
     for _ in range(steps):
-        step = _harmonic_extension(current, muscle, disp / steps, free)
-        new_p[1:] += step.T
-        current = _moved_mesh(mesh, new_p)
+        step = _harmonic_extension(new_mesh, muscle, disp / steps, free)
+        new_mesh = _moved_mesh(mesh, new_mesh.p + np.vstack([np.zeros(mesh.nvertices), step.T]))
+    new_p = new_mesh.p
     disp = (new_p - p)[1:].T
     v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
@@ -190,7 +189,6 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
                          f"that; min quality {q_min:.3g}, the mesh had "
                          f"{float(tet_quality(p, mesh.t).min()):.3g}); "
                          f"mesh the new anatomy instead, or morph from a closer one")
-    new_mesh = _moved_mesh(mesh, new_p)
     tmesh = TissueMesh(new_mesh, tm.tissue_names, tm.tissue, dict(tm.electrodes), tm.outer,
                        dict(tm.patches))
     cad = dict(phantom.cad_volumes)
