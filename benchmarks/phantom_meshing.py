@@ -9,6 +9,8 @@ vertices, minimum radius-ratio quality and the fraction of elements below 0.05 a
 largest relative difference between a region's meshed and CAD volume, and each electrode's
 meshed area against the CAD area and the paper's 392 mm^2 / 4.  Acceptance targets
 (issue 4): default < 120 s and quick < 30 s on an otherwise idle 2-core machine.
+A resolution is a name or factors as on the command line ("2.2,2.2" is quick's factors
+with the ends meshed by Delaunay like the rest, the baseline of the layered ends).
 """
 from __future__ import annotations
 
@@ -28,19 +30,22 @@ def job(preset: str, resolution: str) -> dict:
     from fem.assemble import TissueOperators
     from fem.electrodes import ElectrodeSystem
     from phantoms import montage, presets
-    from phantoms.wrist import build_wrist, tet_quality
+    from phantoms.quality import tet_quality
+    from phantoms.wrist import build_wrist, parse_resolution
 
     anatomy = presets.load(preset)
     m = montage.smartwatch(anatomy)
     w0, c0 = time.perf_counter(), time.process_time()
-    ph = build_wrist(anatomy, m, resolution)
+    ph = build_wrist(anatomy, m, parse_resolution(resolution))
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     q = tet_quality(ph.tmesh.mesh.p, ph.tmesh.mesh.t)
     meshed = ph.mesh_volumes()
     vol_err = {r: meshed[r] / v - 1 for r, v in ph.cad_volumes.items()}
     areas = ElectrodeSystem(TissueOperators(ph.tmesh, order=1)).patch_area
     return {"preset": preset, "resolution": resolution, "wall_s": round(wall, 1),
-            "cpu_s": round(cpu, 1), "tetrahedra": ph.info["tetrahedra"],
+            "cpu_s": round(cpu, 1), "layered_ends_mm": ph.info["layered_ends_mm"],
+            "min_quality_gmsh": round(ph.info["min_quality_gmsh"], 4),
+            "tetrahedra": ph.info["tetrahedra"],
             "vertices": ph.info["vertices"], "min_quality": round(float(q.min()), 4),
             "below_0.05": float((q < 0.05).mean()), "below_0.02": float((q < 0.02).mean()),
             "worst_volume_rel": max(vol_err.values(), key=abs),

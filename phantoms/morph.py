@@ -130,7 +130,8 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
         raise ValueError(f"steps = {steps!r}: allowed an integer from 1 to 100")
     from fem.mesh import TissueMesh
 
-    from .wrist import WristPhantom, tet_quality
+    from .quality import tet_quality
+    from .wrist import WristPhantom
     t0 = time.perf_counter()
     changed = _changed_rounds(phantom.anatomy, anatomy)
     tm = phantom.tmesh

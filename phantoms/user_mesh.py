@@ -11,7 +11,8 @@ from fem.io import read_mesh
 
 from . import tissues
 from .montage import Electrode, Montage
-from .wrist import WristPhantom, tet_quality
+from .quality import tet_quality
+from .wrist import WristPhantom
 
 
 def phantom_from_mesh(source, tissue_tags: dict[int, str] | None = None,

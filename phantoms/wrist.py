@@ -17,8 +17,10 @@ and the electrodes (skin, fat and the muscle's top under the ring 0.6, the skin 
 skin thickness of an electrode 0.3, the electrode edges 0.15 where the field is singular),
 all graded at |grad h| <= 0.35.  The measured error of the impedances lives at the
 electrodes, so "default" keeps the body coarse.  gmsh Delaunay with its own optimiser
-(adding Netgen's made meshing 2.5x slower; with the sizes above it is not needed).  The
-segment's cut ends are insulating; the mesh is closed (the solver grounds it).
+(adding Netgen's made meshing 2.5x slower; with the sizes above it is not needed), then
+`phantoms.quality.remove_slivers` (the few slivers gmsh leaves in the thin layers); at
+"quick" the segment beyond 5 mm of the electrodes is meshed in layers (`LAYERED_ENDS`).
+The segment's cut ends are insulating; the mesh is closed (the solver grounds it).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from .anatomy import MM, WristAnatomy
 from .montage import Montage
+from .quality import SLIVER_QUALITY, remove_slivers, tet_quality
 
 #: named (body, electrodes[, edges]) size factors: the body (muscle, structures, layers
 #: away from the electrodes) and the skin and fat under the electrodes scale separately,
@@ -39,6 +42,15 @@ from .montage import Montage
 #: smartwatch |Z| of every preset is within 0.5 % of its mesh limit, R 0.2 %, X 0.8 %
 #: (1.8 % for the small X of the opposite pairs; docs/phantoms.md)
 RESOLUTIONS = {"quick": (2.2, 2.2), "default": (2.2, 1.0), "fine": (2.2, 1.0, 0.2222222)}
+#: resolutions whose segment ends, beyond ``END_MARGIN`` of the electrodes, are meshed as
+#: layers (the cross-section's triangles extruded along the forearm, each prism cut into
+#: three tetrahedra) instead of by 3-D Delaunay: the field there is smooth and mostly axial,
+#: and the ends held half of quick's elements and meshing time (docs/phantoms.md)
+LAYERED_ENDS = {"quick"}
+END_MARGIN = 7.5     # mm of Delaunay-meshed segment beyond the electrodes' axial extent
+END_LAYER = 2.0      # mm, the first layer next to the meshed middle
+END_GROWTH = 1.3     # ratio of consecutive layer thicknesses
+END_LAYER_MAX = 4.0  # mm, the thickest layer (thicker ones make needles of the small triangles)
 H_FAR = 4.0          # mm, muscle far from everything
 H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes
 H_SKIN = 0.3         # mm, the skin within one skin thickness of an electrode
@@ -69,6 +81,21 @@ def resolution_factors(resolution) -> tuple[float, ...]:
     if not ok:
         raise ValueError(f"resolution = {resolution!r}: {allowed}")
     return factors
+
+
+def parse_resolution(text):
+    """A resolution as written on a command line: a name, a number f, "body,electrodes" or
+    "body,electrodes,edges" (checked by `resolution_factors` where it is used)."""
+    text = str(text)
+    try:
+        return tuple(float(v) for v in text.split(",")) if "," in text else float(text)
+    except ValueError:
+        return text
+
+
+def layered_ends(resolution) -> bool:
+    """Whether ``resolution`` meshes the segment's ends as layers (`LAYERED_ENDS`)."""
+    return isinstance(resolution, str) and resolution in LAYERED_ENDS
 
 
 def size_factors(resolution) -> tuple[float, float, float]:
@@ -213,6 +240,59 @@ def _arrangement_cells(gmsh, occ, anatomy, montage, skin_face) -> dict:
     return {name: [cell_face[c] for c in cs] for name, cs in members.items()}
 
 
+def _middle_half_length(anatomy, montage) -> float:
+    """Half-length (mm) of the Delaunay-meshed middle of a layered-ends mesh: the
+    electrodes' largest axial distance from the centre plus `END_MARGIN`, or half the
+    segment when that leaves ends shorter than one first layer."""
+    pts = np.vstack([montage.to_surface(anatomy, np.atleast_2d(e.point) if e.is_point
+                                        else e.outline()) for e in montage.electrodes]) / MM
+    half = anatomy.length / MM / 2
+    a = float(np.abs(pts[:, 0]).max()) + END_MARGIN
+    return a if half - a >= END_LAYER else half
+
+
+def _layer_heights(length) -> list[float]:
+    """Cumulative normalised heights of the layers of an end ``length`` mm long: the
+    first `END_LAYER` thick, growing by `END_GROWTH` up to `END_LAYER_MAX`, the last one
+    absorbing the rest."""
+    def size(k):
+        return min(END_LAYER * END_GROWTH ** k, END_LAYER_MAX)
+    sizes, total = [], 0.0
+    while total + size(len(sizes)) < length:
+        sizes.append(size(len(sizes)))
+        total += sizes[-1]
+    if sizes and length - total < 0.5 * sizes[-1]:
+        sizes[-1] += length - total          # a thin last layer joins the one before
+    else:
+        sizes.append(length - total)
+    return list(np.cumsum(sizes) / length)
+
+
+def _extrude_layered_ends(gmsh, region_volumes, half_middle, half_length) -> None:
+    """Extrude the middle's end faces (x = +-half_middle mm) out to the segment's ends in
+    layers (`_layer_heights`); the new volumes join their face's region in
+    ``region_volumes``.  The middle's end faces stay shared, so the mesh conforms."""
+    occ = gmsh.model.occ
+    heights = _layer_heights(half_length - half_middle)
+    end_faces = {-1: [], 1: []}
+    for region, vols in region_volumes.items():
+        for _, f in gmsh.model.getBoundary([(3, v) for v in vols], combined=False,
+                                           oriented=False):
+            box = gmsh.model.getBoundingBox(2, f)
+            for side in end_faces:
+                if max(abs(box[0] - side * half_middle), abs(box[3] - side * half_middle)) < 1e-6:
+                    end_faces[side].append((region, f))
+    for side, faces in end_faces.items():
+        out = occ.extrude([(2, f) for _, f in faces], side * (half_length - half_middle), 0,
+                          0, numElements=[1] * len(heights), heights=heights)
+        new = [t for d, t in out if d == 3]
+        if len(new) != len(faces):
+            raise RuntimeError(f"layered end: {len(new)} volumes from {len(faces)} faces")
+        for (region, _), vol in zip(faces, new):
+            region_volumes[region].append(vol)
+    occ.synchronize()
+
+
 def _remove_empty_solids(gmsh, out) -> set:
     """A trimmed face coincident with the skin can leave a zero-thickness solid between it
     and a copy of it: remove such solids, and any face left bounding no solid."""
@@ -352,7 +432,9 @@ def _structure_boxes(anatomy, fb):
 def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
                 verbose: bool = False) -> WristPhantom:
     """Mesh ``anatomy`` with ``montage``'s electrodes (validated before any meshing);
-    ``verbose`` shows gmsh's log."""
+    ``verbose`` shows gmsh's log.  The electrodes' part of the segment is meshed by 3-D
+    Delaunay; at the `LAYERED_ENDS` resolutions the rest is meshed in layers
+    (`_extrude_layered_ends`)."""
     import gmsh
 
     from fem.io import read_mesh
@@ -362,6 +444,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
     montage.check_on_skin(anatomy)
     t0 = time.perf_counter()
     L = anatomy.length / MM
+    # the Delaunay-meshed middle, |x| < half_middle mm (the whole segment unless layered)
+    half_middle = _middle_half_length(anatomy, montage) if layered_ends(resolution) else L / 2
     sec = anatomy.section
     gmsh.initialize(interruptible=False)
     try:
@@ -372,24 +456,25 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
             gmsh.option.setNumber("Geometry.ToleranceBoolean", _CELL_GLUE_MM)
         occ = gmsh.model.occ
         gmsh.model.add("wrist")
-        # the cross-section at x = -L/2 as overlapping faces, in priority order: later
-        # (inner) faces own the area they share
+        # the cross-section at x = -half_middle as overlapping faces, in priority order:
+        # later (inner) faces own the area they share
         skin_in = sec.shrunk(anatomy.skin_thickness)
         fat_in = sec.shrunk(anatomy.skin_thickness + anatomy.fat_thickness)
-        inputs = [("skin", _ellipse_face(occ, sec, L)), ("fat", _ellipse_face(occ, skin_in, L)),
-                  ("muscle", _ellipse_face(occ, fat_in, L))]
+        M = 2 * half_middle
+        inputs = [("skin", _ellipse_face(occ, sec, M)), ("fat", _ellipse_face(occ, skin_in, M)),
+                  ("muscle", _ellipse_face(occ, fat_in, M))]
         for region, rnd in anatomy.rounds().values():
-            inputs.append((region, _polygon_face(occ, rnd.polygon() / MM, L)))
+            inputs.append((region, _polygon_face(occ, rnd.polygon() / MM, M)))
         for bone in anatomy.bones:
             for tissue, poly in bone.polygons().items():
-                inputs.append((tissue, _polygon_face(occ, poly / MM, L)))
+                inputs.append((tissue, _polygon_face(occ, poly / MM, M)))
         pieces, piece_map = occ.fragment([(2, t) for _, t in inputs], [])
         owner = {}
         for (region, _), parts in zip(inputs, piece_map):
             for _, t in parts:
                 owner[t] = region
         # extrude the conforming cross-section along the forearm: no 3-D booleans needed
-        extruded = occ.extrude(pieces, L, 0, 0)
+        extruded = occ.extrude(pieces, M, 0, 0)
         volumes = [t for d, t in extruded if d == 3]
         region_volumes = {}
         for (_, face), vol in zip(pieces, volumes):
@@ -414,6 +499,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         electrode_faces = {name: list(dict.fromkeys(f for t in ts for f in skin_pieces[t]))
                            for name, ts in patches.items()}
         electrode_faces.update({name: pieces_of[(0, t)] for name, t in points.items()})
+        if half_middle < L / 2:
+            _extrude_layered_ends(gmsh, region_volumes, half_middle, L / 2)
         cad_volumes = {r: sum(occ.getMass(3, t) for t in ts) * MM ** 3
                        for r, ts in region_volumes.items()}
         if montage.overlapping:
@@ -456,12 +543,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         index = np.zeros(int(node_tags.max()) + 1, np.int64)
         index[node_tags.astype(np.int64)] = np.arange(node_tags.size)
         xyz = coords.reshape(-1, 3) * MM
-        cells, cell_tags = [], []
-        for groups, dim, kind in ((tags, 3, "tetra"), (surf_tags, 2, "triangle")):
-            for k in groups:
-                for block in _group_elements(gmsh, dim, k, index):
-                    cells.append((kind, block))
-                    cell_tags.append(np.full(len(block), k))
+        blocks = {dim: [(k, block) for k in groups for block in _group_elements(gmsh, dim, k, index)]
+                  for groups, dim in ((tags, 3), (surf_tags, 2))}
         point_xyz = {}
         for name, t in points.items():
             ptag = electrode_faces[name][0]
@@ -469,6 +552,15 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
             point_xyz[name] = np.asarray(c[:3]) * MM
     finally:
         gmsh.finalize()
+    tets = np.vstack([b for _, b in blocks[3]]).T
+    tet_tags = np.concatenate([np.full(len(b), k) for k, b in blocks[3]])
+    q_gmsh = float(tet_quality(xyz.T, tets).min())
+    t3 = time.perf_counter()
+    p, tets, tet_tags = remove_slivers(xyz.T, tets, tet_tags)
+    t4 = time.perf_counter()
+    xyz = p.T
+    cells = [("tetra", tets.T)] + [("triangle", b) for _, b in blocks[2]]
+    cell_tags = [tet_tags] + [np.full(len(b), k) for k, b in blocks[2]]
     mesh = meshio.Mesh(xyz, cells, cell_data={"tag": cell_tags})
     tmesh = read_mesh(mesh, tissues=tags, surfaces=surf_tags, tag_key="tag",
                       electrodes=point_xyz)
@@ -476,9 +568,12 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         tmesh = _classified_patches(tmesh, anatomy, montage)
     info = {"tetrahedra": int(tmesh.mesh.t.shape[1]), "vertices": int(tmesh.mesh.p.shape[1]),
             "geometry_s": round(t1 - t0, 2), "meshing_s": round(t2 - t1, 2),
+            "slivers_s": round(t4 - t3, 2),
             "total_s": round(time.perf_counter() - t0, 2),
             "resolution": list(resolution_factors(resolution)),
-            "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min())}
+            "layered_ends_mm": round(L / 2 - half_middle, 3),
+            "min_quality": float(tet_quality(tmesh.mesh.p, tmesh.mesh.t).min()),
+            "min_quality_gmsh": q_gmsh}
     return WristPhantom(tmesh, anatomy, montage, anatomy.region_tissue(), cad_volumes,
                         cad_areas, info)
 
@@ -527,29 +622,12 @@ def _group_elements(gmsh, dim, group, index):
         yield index[nodes[0].astype(np.int64)].reshape(-1, dim + 1)
 
 
-def tet_quality(p: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Normalised radius ratio 3 r_in / r_circ of every tetrahedron: 1 for a regular one,
-    0 for a degenerate (sliver or flat) one."""
-    a, b, c, d = (p[:, t[i]].T for i in range(4))
-    vol = np.abs(np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a)) / 6
-    faces = [(a, b, c), (a, b, d), (a, c, d), (b, c, d)]
-    area = sum(0.5 * np.linalg.norm(np.cross(q - p0, r - p0), axis=1) for p0, q, r in faces)
-    r_in = 3 * vol / area
-    # circumradius: |alpha| / (12 V) with the edge-length products formula
-    ab, ac, ad = np.linalg.norm(b - a, axis=1), np.linalg.norm(c - a, axis=1), \
-        np.linalg.norm(d - a, axis=1)
-    bc, bd, cd = np.linalg.norm(c - b, axis=1), np.linalg.norm(d - b, axis=1), \
-        np.linalg.norm(d - c, axis=1)
-    x, y, z = ab * cd, ac * bd, ad * bc
-    prod = (x + y + z) * (-x + y + z) * (x - y + z) * (x + y - z)
-    r_circ = np.sqrt(np.maximum(prod, 0)) / (24 * np.maximum(vol, 1e-300))
-    return 3 * r_in / np.maximum(r_circ, 1e-300)
-
-
 def anatomy_hash(anatomy: WristAnatomy, montage: Montage, resolution) -> str:
     """Content key of a mesh's inputs (for caches)."""
     text = repr((anatomy, montage.name, montage.centre,
                  [(e.name, e.point, [p.tolist() for p in e.pieces])
                   for e in montage.electrodes], resolution_factors(resolution),
-                 (H_FAR, H_ELECTRODE, H_SKIN, H_EDGE, GRADING)))
+                 (H_FAR, H_ELECTRODE, H_SKIN, H_EDGE, GRADING), ("slivers", SLIVER_QUALITY)))
+    if layered_ends(resolution):
+        text += repr(("layered ends", END_MARGIN, END_LAYER, END_GROWTH, END_LAYER_MAX))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

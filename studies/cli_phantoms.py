@@ -26,13 +26,10 @@ def _phantom_inputs(args):
 def _resolution(args):
     """--quick, a named resolution, a mesh size factor given as a number, a pair
     "body,electrodes" of factors or a triple "body,electrodes,edges"."""
+    from phantoms.wrist import parse_resolution
     if getattr(args, "quick", False):
         return "quick"
-    text = str(args.resolution)
-    try:
-        return tuple(float(v) for v in text.split(",")) if "," in text else float(text)
-    except ValueError:
-        return text
+    return parse_resolution(args.resolution)
 
 
 def _cmd_phantom(args) -> int:

@@ -76,7 +76,7 @@ def test_increments_keep_a_large_depth_morph_better_shaped(phantom):
     """The pseudo-elastic increments (phantoms.morph.STEPS): a 3 mm deeper artery on the
     tiny wrist leaves a worst element of quality 0.0105 in four increments against 0.0083
     in one (measured; a regular tetrahedron has 1), and the artery lands at the same place."""
-    from phantoms.wrist import tet_quality
+    from phantoms.quality import tet_quality
     a = phantom.anatomy
     target = with_radial_artery(a, depth=a.artery("radial_artery").depth + 3.0 * MM)
     one, four = (morph_phantom(phantom, target, min_quality=0.0, steps=n) for n in (1, 4))
@@ -102,7 +102,7 @@ def test_morph_tolerates_slivers_it_does_not_degrade(phantom):
     (an absolute floor on the whole mesh refused every morph of a default-resolution preset
     mesh with one sliver: four new meshes and steps in its radius curve), while an element
     may not fall below the floor and lose more than half its quality."""
-    from phantoms.wrist import tet_quality
+    from phantoms.quality import tet_quality
     mesh = phantom.tmesh.mesh
     q = tet_quality(mesh.p, mesh.t)
     radius = phantom.anatomy.artery("radial_artery").radius

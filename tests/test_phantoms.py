@@ -211,7 +211,7 @@ def test_montage_that_leaves_the_skin_is_refused():
 # ---------------------------------------------------------------- the meshed phantom
 
 def test_tet_quality_matches_closed_forms():
-    from phantoms.wrist import tet_quality
+    from phantoms.quality import tet_quality
     # regular tetrahedron: 1; corner tetrahedron (0, e1, e2, e3): r_in = 1 / (3 + sqrt 3),
     # r_circ = sqrt(3) / 2, so 3 r_in / r_circ = 2 / (1 + sqrt 3); a flat one: 0
     regular = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
@@ -315,3 +315,58 @@ def test_edge_factor_refines_only_the_electrode_edges(tmp_path):
     assert sharp.info["resolution"] == [2.2, 2.2, 1.0]
     # local to the rims (on this tiny segment the ring is a large part of the mesh)
     assert sharp.info["tetrahedra"] < 2 * coarse.info["tetrahedra"]
+
+
+def test_layer_heights_grow_to_the_cap_and_fill_the_end():
+    from phantoms.wrist import END_GROWTH, END_LAYER, END_LAYER_MAX, _layer_heights
+    for length in (1.5, 7.0, 30.05, 61.3):
+        h = np.asarray(_layer_heights(length))
+        sizes = np.diff(np.concatenate([[0.0], h])) * length
+        assert h[-1] == pytest.approx(1.0, abs=1e-12) and np.all(sizes > 0)
+        assert sizes.sum() == pytest.approx(length, rel=1e-12)
+        assert sizes.max() <= max(END_LAYER_MAX * 1.5, END_LAYER * 1.5) + 1e-12
+        if len(sizes) > 2:
+            assert sizes[0] == pytest.approx(END_LAYER)
+            assert sizes[1] == pytest.approx(min(END_LAYER * END_GROWTH, END_LAYER_MAX))
+
+
+def test_layered_ends_keep_the_impedances_of_a_fully_meshed_segment(tmp_path):
+    """quick meshes the segment beyond the electrodes in layers: the vertices there lie on
+    the layer planes only, the layers conform to the middle (the only boundary is the skin
+    and the two cut ends), the volumes match the CAD, and the impedances equal those of the
+    same segment meshed by Delaunay throughout (quick's factors given as numbers) within
+    the quick mesh's own noise (0.55 % for configuration e between factors 2.2 and 2.25)."""
+    import wrist_tiny
+
+    from phantoms.wrist import END_MARGIN, _layer_heights, _middle_half_length, build_wrist
+    from studies.phantom_impedance import phantom_impedances
+    path = tmp_path / "long.toml"
+    path.write_text(wrist_tiny.TINY_WRIST.replace("length_mm = 42", "length_mm = 80"))
+    anatomy = presets.load(str(path))
+    ring = montage.smartwatch(anatomy)
+    layered = build_wrist(anatomy, ring, "quick")
+    meshed = build_wrist(anatomy, ring, (2.2, 2.2))
+    end = 40 - _middle_half_length(anatomy, ring)
+    assert meshed.info["layered_ends_mm"] == 0.0
+    assert layered.info["layered_ends_mm"] == pytest.approx(end, abs=1e-3)
+    assert end == pytest.approx(40 - 15 - END_MARGIN, abs=0.1)       # ring radius 15 mm
+    x = layered.tmesh.mesh.p[0] / MM
+    planes = 40 - end + end * np.concatenate([[0.0], _layer_heights(end)])
+    beyond = np.abs(x) > 40 - end + 1e-6
+    assert np.abs(np.abs(x[beyond])[:, None] - planes[None]).min(axis=1).max() < 1e-6
+    mesh = layered.tmesh.mesh
+    facets = mesh.p[:, mesh.facets[:, mesh.boundary_facets()]]          # (3, 3, n)
+    sec = anatomy.section
+    on_skin = np.abs(np.hypot(facets[1] / sec.half_width, facets[2] / sec.half_height) - 1)
+    on_cut = np.abs(np.abs(facets[0]) / MM - 40)
+    assert np.all((on_skin.max(axis=0) < 1e-6) | (on_cut.max(axis=0) < 1e-6))
+    assert layered.info["tetrahedra"] < meshed.info["tetrahedra"]
+    assert layered.info["min_quality"] > 0.05
+    # the skin's chords lose about 1 % of this thin wrist's skin either way
+    v_layered, v_meshed = layered.mesh_volumes(), meshed.mesh_volumes()
+    for region, v in layered.cad_volumes.items():
+        assert abs(v_layered[region] / v - 1) <= abs(v_meshed[region] / v - 1) + 2e-3, region
+    z_layered = phantom_impedances(layered, 50e3, ["a", "e"])
+    z_meshed = phantom_impedances(meshed, 50e3, ["a", "e"])
+    for c in ("a", "e"):
+        assert abs(z_layered[c] / z_meshed[c] - 1) < 1e-2, c
