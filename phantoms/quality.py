@@ -201,8 +201,7 @@ def _flip_face(p, tets: _Tets, k: int, face: tuple, orientation: float) -> bool:
     it: the two become three around the edge joining their apexes, when that edge crosses
     the face and the worst tetrahedron gets better."""
     a, b, c = face
-    other = [j for j in set(tets.around(a, b)) & set(tets.around(b, c)) if j != k
-             and c in tets.tet(j).tolist() and a in tets.tet(j).tolist()]
+    other = [j for j in set(tets.around(a, b)) & set(tets.around(b, c)) if j != k]
     if len(other) != 1 or tets.region(other[0]) != tets.region(k):
         return False
     j = other[0]
