@@ -543,7 +543,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         index = np.zeros(int(node_tags.max()) + 1, np.int64)
         index[node_tags.astype(np.int64)] = np.arange(node_tags.size)
         xyz = coords.reshape(-1, 3) * MM
-        blocks = {dim: [(k, block) for k in groups for block in _group_elements(gmsh, dim, k, index)]
+        # (tag, connectivity) blocks of the tetrahedra (dim 3) and electrode triangles (2)
+        blocks = {dim: [(k, b) for k in groups for b in _group_elements(gmsh, dim, k, index)]
                   for groups, dim in ((tags, 3), (surf_tags, 2))}
         point_xyz = {}
         for name, t in points.items():
