@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .anatomy import MM, WristAnatomy
+from .quality import signed_volumes, tet_quality
 
 #: default smallest allowed element quality (normalised radius ratio) after a morph (an
 #: absolute floor would refuse every morph of a mesh with one sliver anywhere)
@@ -73,11 +74,6 @@ def _polygon_area(poly: np.ndarray) -> float:
     return 0.5 * abs(np.sum(y * np.roll(z, -1) - np.roll(y, -1) * z))
 
 
-def _signed_volumes(p, t) -> np.ndarray:
-    a, b, c, d = (p[:, t[i]] for i in range(4))
-    return np.einsum("ij,ij->j", np.cross(b - a, c - a, axis=0), d - a) / 6
-
-
 def _harmonic_extension(mesh, elements, fixed_values: np.ndarray, free: np.ndarray):
     """Values on ``free`` nodes minimising the 1/volume-weighted Dirichlet energy of the
     ``elements`` with the others at ``fixed_values`` (n_nodes, k)."""
@@ -90,7 +86,7 @@ def _harmonic_extension(mesh, elements, fixed_values: np.ndarray, free: np.ndarr
     def laplace(u, v, w):
         return w.k * dot(grad(u), grad(v))
     basis = Basis(mesh, ElementTetP1(), elements=elements)
-    vol = np.abs(_signed_volumes(mesh.p, mesh.t[:, elements]))
+    vol = np.abs(signed_volumes(mesh.p, mesh.t[:, elements]))
     weight = np.repeat((vol.mean() / vol)[:, None], basis.X.shape[1], axis=1)
     k = asm(laplace, basis, k=weight).tocsr()
     fixed = np.setdiff1d(np.arange(mesh.nvertices), free)
@@ -130,7 +126,6 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
         raise ValueError(f"steps = {steps!r}: allowed an integer from 1 to 100")
     from fem.mesh import TissueMesh
 
-    from .quality import tet_quality
     from .wrist import WristPhantom
     t0 = time.perf_counter()
     changed = _changed_rounds(phantom.anatomy, anatomy)
@@ -169,7 +164,7 @@ def morph_phantom(phantom, anatomy: WristAnatomy, min_quality: float = MIN_QUALI
         new_mesh = _moved_mesh(mesh, new_mesh.p + np.vstack([np.zeros(mesh.nvertices), step.T]))
     new_p = new_mesh.p
     disp = (new_p - p)[1:].T
-    v_old, v_new = _signed_volumes(p, mesh.t), _signed_volumes(new_p, mesh.t)
+    v_old, v_new = signed_volumes(p, mesh.t), signed_volumes(new_p, mesh.t)
     inverted = int(np.count_nonzero(np.sign(v_new) != np.sign(v_old)))
     quality = tet_quality(new_p, mesh.t)
     q_min = float(quality.min())

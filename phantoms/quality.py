@@ -161,19 +161,41 @@ class _Tets:
         return t, region
 
 
-def _remove_edge(p, tets: _Tets, u: int, v: int, orientation: float) -> bool:
-    """Edge removal of (u, v) when it improves the worst tetrahedron around it."""
+def _edge_cavity(p, tets: _Tets, u: int, v: int):
+    """(ring, links, cycle, worst quality, volume) of the tetrahedra around the edge (u, v)
+    when they lie in one region and close around it (an interior edge), else None."""
     ring = tets.around(u, v)
     if not 3 <= len(ring) <= MAX_RING or len({tets.region(k) for k in ring}) != 1:
-        return False
+        return None
     links = [tuple(w for w in tets.tet(k).tolist() if w not in (u, v)) for k in ring]
     cycle = _link_cycle(links)
     if cycle is None:
-        return False
+        return None
     old = np.array([tets.tet(k) for k in ring]).T
-    q_old = tet_quality(p, old).min()
-    vol_old = np.abs(signed_volumes(p, old)).sum()
-    best, q_best = None, q_old
+    return ring, links, cycle, tet_quality(p, old).min(), np.abs(signed_volumes(p, old)).sum()
+
+
+def _replace(tets: _Tets, old: list[int], new: np.ndarray, volumes: np.ndarray,
+             orientation: float) -> None:
+    """Put ``new`` (4, m) in place of the tetrahedra ``old``, each oriented as
+    ``orientation`` (its signed volumes ``volumes``), in the region of the old ones."""
+    flip = np.sign(volumes) != orientation
+    new[[0, 1]] = np.where(flip, new[[1, 0]], new[[0, 1]])
+    tets.replace(old, [new[:, k] for k in range(new.shape[1])], tets.region(old[0]))
+
+
+def _fills(volumes: np.ndarray, volume: float) -> bool:
+    """Whether tetrahedra of these signed volumes fill ``volume`` once (no overlap)."""
+    return abs(np.abs(volumes).sum() - volume) <= 1e-9 * volume
+
+
+def _remove_edge(p, tets: _Tets, u: int, v: int, orientation: float) -> bool:
+    """Edge removal of (u, v) when it improves the worst tetrahedron around it."""
+    cavity = _edge_cavity(p, tets, u, v)
+    if cavity is None:
+        return False
+    ring, _, cycle, q_best, vol_old = cavity
+    best = None
     c = np.array(cycle)
     for tri in _triangulations(len(cycle)):
         tri = c[np.array(tri)]                                    # (n - 2, 3)
@@ -182,17 +204,14 @@ def _remove_edge(p, tets: _Tets, u: int, v: int, orientation: float) -> bool:
         vol = signed_volumes(p, new)
         half = len(tri)
         # u and v on opposite sides of every triangle, and the same volume filled
-        if np.any(vol[:half] * vol[half:] >= 0) or \
-                abs(np.abs(vol).sum() - vol_old) > 1e-9 * vol_old:
+        if np.any(vol[:half] * vol[half:] >= 0) or not _fills(vol, vol_old):
             continue
         q = tet_quality(p, new).min()
         if q > q_best:
-            best, q_best = new, q
+            best, q_best = (new, vol), q
     if best is None:
         return False
-    flip = np.sign(signed_volumes(p, best)) != orientation
-    best[[0, 1]] = np.where(flip, best[[1, 0]], best[[0, 1]])
-    tets.replace(ring, [best[:, k] for k in range(best.shape[1])], tets.region(ring[0]))
+    _replace(tets, ring, *best, orientation)
     return True
 
 
@@ -209,17 +228,13 @@ def _flip_face(p, tets: _Tets, k: int, face: tuple, orientation: float) -> bool:
     x = next(y for y in tets.tet(j).tolist() if y not in face)
     old = np.array([tets.tet(k), tets.tet(j)]).T
     new = np.array([[a, b, w, x], [b, c, w, x], [c, a, w, x]]).T
-    vol_old = np.abs(signed_volumes(p, old)).sum()
     vol = signed_volumes(p, new)
     # the edge w-x crosses the face: the three new ones have one orientation and fill it
     if not (np.all(vol > 0) or np.all(vol < 0)) or \
-            abs(np.abs(vol).sum() - vol_old) > 1e-9 * vol_old:
+            not _fills(vol, np.abs(signed_volumes(p, old)).sum()) or \
+            tet_quality(p, new).min() <= tet_quality(p, old).min():
         return False
-    if tet_quality(p, new).min() <= tet_quality(p, old).min():
-        return False
-    flip = np.sign(signed_volumes(p, new)) != orientation
-    new[[0, 1]] = np.where(flip, new[[1, 0]], new[[0, 1]])
-    tets.replace([k, j], [new[:, i] for i in range(3)], tets.region(k))
+    _replace(tets, [k, j], new, vol, orientation)
     return True
 
 
@@ -229,38 +244,33 @@ def _split_edge(p, tets: _Tets, u: int, v: int, orientation: float):
     inside the cavity (the centroid of its vertices, that of the edge's link polygon, and
     their midpoints with the edge's midpoint).  Returns the new vertex (index p.shape[1])
     or None."""
-    ring = tets.around(u, v)
-    if not 3 <= len(ring) <= MAX_RING or len({tets.region(k) for k in ring}) != 1:
+    cavity = _edge_cavity(p, tets, u, v)
+    if cavity is None:
         return None
-    links = [tuple(w for w in tets.tet(k).tolist() if w not in (u, v)) for k in ring]
-    if _link_cycle(links) is None:
-        return None
-    old = np.array([tets.tet(k) for k in ring]).T
-    q_best = tet_quality(p, old).min()
-    vol_old = np.abs(signed_volumes(p, old)).sum()
-    link_centre = p[:, np.unique(links)].mean(axis=1)
-    edge_centre = 0.5 * (p[:, u] + p[:, v])
-    cavity_centre = p[:, np.unique(np.r_[np.ravel(links), u, v])].mean(axis=1)
+    ring, links, _, q_best, vol_old = cavity
     new = np.vstack([np.array([(a, b, w) for a, b in links for w in (u, v)]).T,
                      np.full(2 * len(links), p.shape[1])])
+    # the cavity's vertices and the new one, numbered locally
+    vertices, local = np.unique(new[:3], return_inverse=True)
+    local = np.vstack([local.reshape(3, -1), np.full(new.shape[1], vertices.size)])
+    link_centre = p[:, np.unique(links)].mean(axis=1)
+    edge_centre = 0.5 * (p[:, u] + p[:, v])
+    cavity_centre = p[:, vertices].mean(axis=1)
     best = None
     for point in (cavity_centre, link_centre, 0.5 * (link_centre + edge_centre),
                   0.5 * (cavity_centre + edge_centre)):
-        pts = np.column_stack([p[:, np.unique(new[:3])], point])
-        local = np.searchsorted(np.unique(new[:3]), new[:3])
-        local = np.vstack([local, np.full(new.shape[1], pts.shape[1] - 1)])
+        pts = np.column_stack([p[:, vertices], point])
         vol = signed_volumes(pts, local)
         # the point sees every face from inside: the new ones fill the cavity once
-        if abs(np.abs(vol).sum() - vol_old) > 1e-9 * vol_old:
+        if not _fills(vol, vol_old):
             continue
         q = tet_quality(pts, local).min()
         if q > q_best:
-            best, q_best = (point, np.sign(vol) != orientation), q
+            best, q_best = (point, vol), q
     if best is None:
         return None
-    point, flip = best
-    new[[0, 1]] = np.where(flip, new[[1, 0]], new[[0, 1]])
-    tets.replace(ring, [new[:, k] for k in range(new.shape[1])], tets.region(ring[0]))
+    point, vol = best
+    _replace(tets, ring, new, vol, orientation)
     return point
 
 
