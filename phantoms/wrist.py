@@ -19,7 +19,10 @@ all graded at |grad h| <= 0.35.  The measured error of the impedances lives at t
 electrodes, so "default" keeps the body coarse.  gmsh Delaunay with its own optimiser
 (adding Netgen's made meshing 2.5x slower; with the sizes above it is not needed), then
 `phantoms.quality.remove_slivers` (the few slivers gmsh leaves in the thin layers); at
-"quick" the segment beyond 5 mm of the electrodes is meshed in layers (`LAYERED_ENDS`).
+"quick" the segment beyond 7.5 mm of the electrodes is meshed in layers (`LAYERED_ENDS`).
+A round structure's polygon that a tissue interface crosses near a vertex is turned about
+its centre first (`_section_polygons`): the short CAD edge such a crossing cuts has needles
+beside it.
 The segment's cut ends are insulating; the mesh is closed (the solver grounds it).
 """
 from __future__ import annotations
@@ -30,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .anatomy import MM, WristAnatomy
+from .anatomy import MIN_GAP, MM, WristAnatomy, polygon_gap
 from .montage import Montage
 from .quality import SLIVER_QUALITY, remove_slivers, tet_quality
 
@@ -56,6 +59,11 @@ H_ELECTRODE = 0.6    # mm, skin, fat and the muscle's top under the electrodes
 H_SKIN = 0.3         # mm, the skin within one skin thickness of an electrode
 H_EDGE = 0.15        # mm, at the electrodes' edges (the field is singular there)
 GRADING = 0.35       # largest size gradient |grad h| of the transitions
+#: smallest distance, as a fraction of the side, from a polygon vertex to where a tissue
+#: interface (the skin's or the fat's inner ellipse) crosses that side: a crossing nearer
+#: a vertex cuts a CAD edge much shorter than the elements around it, whose triangles are
+#: needles (`_section_polygons` turns such a polygon about its centre)
+CROSSING_CLEARANCE = 0.25
 
 
 def resolution_factors(resolution) -> tuple[float, ...]:
@@ -407,11 +415,77 @@ def _size_fields(gmsh, anatomy, montage, fb, fe, f_edge, boxes, layer_volumes, e
     fld.setAsBackgroundMesh(m)
 
 
-def _structure_boxes(anatomy, fb):
+def _ellipse_crossings(poly, a, b) -> np.ndarray:
+    """Fractions t along each side (``poly[i]`` to ``poly[i + 1]``) where the polygon's
+    sides cross the ellipse (y/a)^2 + (z/b)^2 = 1: an (m, 2) array of (side, t)."""
+    p = np.asarray(poly, float)
+    d = np.roll(p, -1, axis=0) - p
+    qa = (d[:, 0] / a) ** 2 + (d[:, 1] / b) ** 2
+    qb = 2 * (p[:, 0] * d[:, 0] / a ** 2 + p[:, 1] * d[:, 1] / b ** 2)
+    qc = (p[:, 0] / a) ** 2 + (p[:, 1] / b) ** 2 - 1
+    root = np.sqrt(np.maximum(qb ** 2 - 4 * qa * qc, 0.0))
+    side = np.concatenate([np.arange(len(p))] * 2)
+    t = np.concatenate([(-qb - root) / (2 * qa), (-qb + root) / (2 * qa)])
+    hit = np.concatenate([qb ** 2 - 4 * qa * qc >= 0] * 2) & (t >= 0) & (t <= 1)
+    return np.column_stack([side[hit], t[hit]])
+
+
+def crossing_clearance(poly, interfaces) -> float:
+    """Smallest distance, as a fraction of the side, from a vertex of ``poly`` to a point
+    where one of the ``interfaces`` ((a, b) semi-axes of centred ellipses) crosses a side
+    (0.5 at best; 0.5 too when nothing crosses).  The side's piece between the vertex and
+    the crossing is an edge of the fragmented cross-section."""
+    t = np.concatenate([_ellipse_crossings(poly, a, b)[:, 1] for a, b in interfaces])
+    return float(np.minimum(t, 1 - t).min()) if t.size else 0.5
+
+
+def _section_polygons(anatomy) -> dict:
+    """{structure: (region, polygon (n, 2) in m)} of every round structure as meshed: its
+    equal-area polygon (`Round.polygon`), turned about its centre when a tissue interface
+    crosses a side nearer than `CROSSING_CLEARANCE` of the side to a vertex (e.g. a
+    superficial vein through the fascia 0.046 mm from a vertex: a 0.046 mm CAD edge with
+    needles beside it, which the layered ends copy into every layer).  The turn, in steps
+    of 1/120 of the angle between vertices, puts the crossings farthest from the vertices
+    (the smallest such turn) and keeps the polygon MIN_GAP inside the skin and from every
+    other structure; it keeps the area and the centre, only the vertices' phase changes
+    (the polygon is a discretisation of a circle).  Polygons clear enough stay as they are."""
+    sec = anatomy.section
+    ellipses = [sec, sec.shrunk(anatomy.skin_thickness),
+                sec.shrunk(anatomy.skin_thickness + anatomy.fat_thickness)]
+    interfaces = [(e.half_width, e.half_height) for e in ellipses]
+    skin_in = ellipses[1]
+    out = {name: (region, rnd.polygon()) for name, (region, rnd) in anatomy.rounds().items()}
+    others = dict(anatomy.polygons())
+    for name, (region, poly) in out.items():
+        if crossing_clearance(poly, interfaces) >= CROSSING_CLEARANCE:
+            continue
+        rnd = anatomy.rounds()[name][1]
+        centre = np.array([rnd.y, rnd.z])
+        n = len(poly)
+        phases = np.linspace(-np.pi / n, np.pi / n, 121)
+        turns = [centre + (poly - centre) @ np.array([[np.cos(f), np.sin(f)],
+                                                      [-np.sin(f), np.cos(f)]]) for f in phases]
+        clearance = [crossing_clearance(t, interfaces) for t in turns]
+        # the clearest first, of those the smallest turn; the first that keeps its distances
+        best = poly
+        for k in sorted(range(len(phases)), key=lambda k: (-clearance[k], abs(phases[k]))):
+            if clearance[k] <= crossing_clearance(poly, interfaces):
+                break
+            if skin_in.inside(turns[k], MIN_GAP).all() and all(
+                    polygon_gap(turns[k], q) >= MIN_GAP for j, q in others.items() if j != name):
+                best = turns[k]
+                break
+        out[name] = (region, best)
+        others[name] = best
+    return out
+
+
+def _structure_boxes(anatomy, fb, rounds):
     """(ymin, ymax, zmin, zmax, h) in mm for every inner polygon, over the whole length:
     elements about one polygon face wide (coarsened only as sqrt(fb): prisms meshed coarser
-    than their width give flat elements) and at most 1.5 x a bone shell's thickness."""
-    polygons = [(r.polygon(), np.inf) for _, r in anatomy.rounds().values()]
+    than their width give flat elements) and at most 1.5 x a bone shell's thickness;
+    ``rounds``: the round structures' polygons (`_section_polygons`)."""
+    polygons = [(p, np.inf) for _, p in rounds.values()]
     for bone in anatomy.bones:
         c = bone.cortical_thickness
         inner = min(bone.half_width, bone.half_height) - c
@@ -463,8 +537,9 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         M = 2 * half_middle
         inputs = [("skin", _ellipse_face(occ, sec, M)), ("fat", _ellipse_face(occ, skin_in, M)),
                   ("muscle", _ellipse_face(occ, fat_in, M))]
-        for region, rnd in anatomy.rounds().values():
-            inputs.append((region, _polygon_face(occ, rnd.polygon() / MM, M)))
+        rounds = _section_polygons(anatomy)
+        for region, poly in rounds.values():
+            inputs.append((region, _polygon_face(occ, poly / MM, M)))
         for bone in anatomy.bones:
             for tissue, poly in bone.polygons().items():
                 inputs.append((tissue, _polygon_face(occ, poly / MM, M)))
@@ -533,8 +608,8 @@ def build_wrist(anatomy: WristAnatomy, montage: Montage, resolution="default",
         patch_faces = list(dict.fromkeys(t for name in patches for t in electrode_faces[name]))
         edge_curves = sorted({abs(t) for _, t in gmsh.model.getBoundary(
             [(2, t) for t in patch_faces], combined=False, oriented=False)}) if patch_faces else []
-        _size_fields(gmsh, anatomy, montage, fb, fe, f_edge, _structure_boxes(anatomy, fb), layers,
-                     edge_curves, patch_faces)
+        _size_fields(gmsh, anatomy, montage, fb, fe, f_edge,
+                     _structure_boxes(anatomy, fb, rounds), layers, edge_curves, patch_faces)
         t1 = time.perf_counter()
         gmsh.model.mesh.generate(3)
         t2 = time.perf_counter()
@@ -631,4 +706,9 @@ def anatomy_hash(anatomy: WristAnatomy, montage: Montage, resolution) -> str:
                  (H_FAR, H_ELECTRODE, H_SKIN, H_EDGE, GRADING), ("slivers", SLIVER_QUALITY)))
     if layered_ends(resolution):
         text += repr(("layered ends", END_MARGIN, END_LAYER, END_GROWTH, END_LAYER_MAX))
+    rounds = anatomy.rounds()
+    turned = sorted(name for name, (_, poly) in _section_polygons(anatomy).items()
+                    if not np.array_equal(poly, rounds[name][1].polygon()))
+    if turned:              # (the hashes of meshes without turned polygons stay as they were)
+        text += repr(("turned polygons", CROSSING_CLEARANCE, turned))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

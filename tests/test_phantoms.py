@@ -370,3 +370,85 @@ def test_layered_ends_keep_the_impedances_of_a_fully_meshed_segment(tmp_path):
     z_meshed = phantom_impedances(meshed, 50e3, ["a", "e"])
     for c in ("a", "e"):
         assert abs(z_layered[c] / z_meshed[c] - 1) < 1e-2, c
+
+
+#: a superficial vein whose octagon the fascia of the tiny wrist (skin 1.5 + fat 1.0 mm)
+#: crosses 0.015 mm from a vertex (0.016 of the octagon's 0.97 mm side)
+_NEEDLE_VEIN = """
+[[superficial_vein]]
+name = "cephalic_vein"
+angle_deg = 340.0
+depth_mm = 3.1
+radius_mm = 1.2
+"""
+
+
+def _polygon_area(p):
+    return 0.5 * abs(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+
+
+def _interfaces(anatomy):
+    sec = anatomy.section
+    return [(e.half_width, e.half_height) for e in (
+        sec, sec.shrunk(anatomy.skin_thickness),
+        sec.shrunk(anatomy.skin_thickness + anatomy.fat_thickness))]
+
+
+def test_a_polygon_crossed_near_a_vertex_is_turned_about_its_centre(tmp_path):
+    """A tissue interface crossing a polygon's side near a vertex leaves a CAD edge far
+    shorter than the elements around it (female-26-bmi30's veins: 0.046 mm, needles of
+    quality 0.019 in quick's layered ends): the meshed polygon is the structure's
+    equal-area polygon turned about its centre until every crossing is at least
+    CROSSING_CLEARANCE of a side from the vertices; every other polygon is unchanged."""
+    import wrist_tiny
+
+    from phantoms.wrist import CROSSING_CLEARANCE, _section_polygons, crossing_clearance
+    path = tmp_path / "vein.toml"
+    path.write_text(wrist_tiny.TINY_WRIST + _NEEDLE_VEIN)
+    anatomy = presets.load(str(path))
+    ellipses = _interfaces(anatomy)
+    rounds = anatomy.rounds()
+    meshed = _section_polygons(anatomy)
+    assert set(meshed) == set(rounds)
+    vein = rounds["cephalic_vein"][1]
+    before, after = vein.polygon(), meshed["cephalic_vein"][1]
+    assert crossing_clearance(before, ellipses) < 0.02
+    assert crossing_clearance(after, ellipses) >= CROSSING_CLEARANCE
+    centre = np.array([vein.y, vein.z])
+    assert np.allclose(np.linalg.norm(after - centre, axis=1),
+                       np.linalg.norm(before - centre, axis=1), rtol=1e-12)
+    assert after.mean(axis=0) == pytest.approx(centre, abs=1e-12)
+    assert _polygon_area(after) == pytest.approx(np.pi * vein.radius ** 2, rel=1e-12)
+    for name, (region, poly) in meshed.items():
+        assert region == rounds[name][0]
+        if name != "cephalic_vein":
+            assert np.array_equal(poly, rounds[name][1].polygon()), name
+    # every shipped preset meshes clear polygons (those already clear are kept as they are)
+    for preset in presets.names():
+        anatomy = presets.load(preset)
+        ellipses = _interfaces(anatomy)
+        for name, (_, poly) in _section_polygons(anatomy).items():
+            original = anatomy.rounds()[name][1].polygon()
+            assert crossing_clearance(poly, ellipses) >= CROSSING_CLEARANCE, (preset, name)
+            if crossing_clearance(original, ellipses) >= CROSSING_CLEARANCE:
+                assert np.array_equal(poly, original), (preset, name)
+
+
+def test_quick_mesh_of_a_vein_crossing_the_fascia_near_a_vertex_has_no_needles(tmp_path):
+    """The tiny wrist, 80 mm long (so quick meshes layered ends), with the vein above: its
+    polygon is meshed turned, so no element is a needle (measured 0.072; with the polygon
+    as it was, 0.0074 in the layered ends), and the vein keeps its exact area."""
+    import wrist_tiny
+
+    from phantoms.wrist import build_wrist
+    path = tmp_path / "vein.toml"
+    path.write_text(wrist_tiny.TINY_WRIST.replace("length_mm = 42", "length_mm = 80")
+                    + _NEEDLE_VEIN)
+    anatomy = presets.load(str(path))
+    ph = build_wrist(anatomy, montage.smartwatch(anatomy), "quick")
+    assert ph.info["layered_ends_mm"] > 10
+    assert ph.info["min_quality"] > 0.05
+    # the vein region: this vein and the radial artery's two venae comitantes (0.5 mm)
+    area = np.pi * ((1.2 * MM) ** 2 + 2 * (0.5 * MM) ** 2)
+    assert ph.cad_volumes["vein"] == pytest.approx(area * anatomy.length, rel=1e-9)
+    assert ph.mesh_volumes()["vein"] == pytest.approx(ph.cad_volumes["vein"], rel=1e-9)
