@@ -14,12 +14,24 @@ feeds t to the sPINN as sin(k t), cos(k t), k = 1..K instead: exactly periodic f
 the beat and less spectral bias against the sharp systolic peak (a standard PINN input
 embedding; r, z and the tag are unchanged).
 
+Pressure split (our addition, option ``pressure_harmonics``): the sPINN's pressure is
+p(r, z, t) = p_0(t) + z G(r, z, t).  p_0, the inlet pressure (the BP beat), is a trigonometric
+series in t whose 2K + 1 coefficients a *pressure head* (four linear layers with ReLU, like
+the AF network) computes from the standardised tag; the 6 x 100 tanh network outputs u_z,
+u_r and G.  Why: the axial pressure drop over the domain is about 0.3 % of the pressure's
+beat-to-beat range, below what one network output scaled to that range resolves, so p_z
+(the flow's driving force) was noise.  Now p_z = G + z G_z is an output on its own scale,
+p_0 is exactly periodic and continuous in t, and the BP beat at the L sample times is the
+series itself.  K defaults to (L - 1) // 2, the trigonometric interpolant of an L-sample
+beat (fewer harmonics leave up to 0.25 mmHg at the diastolic foot of real ABP beats, whose
+end does not meet their start).
+
 The *tag* that conditions the sPINN is [R^E, y] (M + k values): `encode` returns it; the
 decoder and AF read its first M entries.  The sPINN works in the non-dimensional variables of
 Supp. Disc. 7.4 (`spinn.physics.Scales`): r, z in units of a_bar, t = 2 pi t / T in
 [0, 2 pi], velocities in U, pressure (p - p_ref) / P.  Inside `fields` the inputs are mapped
-to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers set from the
-training data by `spinn.train`) so the network itself works with O(1) numbers; the tag is
+to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers ``out_shift``,
+``out_scale`` for p_0, u_z, u_r and G, set from the training data by `spinn.train`) so the network itself works with O(1) numbers; the tag is
 standardised by fixed buffers (``code_shift``, ``code_scale``: the training beats' tags at the
 start of phase 2) before it enters the sPINN.  `fields` returns the non-dimensional p, u_z,
 u_r.
@@ -104,7 +116,8 @@ class SPINN(nn.Module):
     ``options``: ``channels`` (conv channels, default (16, 32, 32)), ``kernel`` (5),
     ``width`` (encoder/decoder linear width, 128), ``af_width`` (128), ``z_length``
     (domain length L_D / a_bar, non-dimensional, default 3.57 = 0.1 x the 4.35 cm segment
-    over 1.22 mm), ``seed`` (weight initialisation, default 0).
+    over 1.22 mm), ``seed`` (weight initialisation, default 0), ``time_features`` (0),
+    ``pressure_harmonics`` (K of the inlet-pressure series, default (n_samples - 1) // 2).
     """
 
     def __init__(self, n_samples: int, n_aug: int, encoding: int = 47, hidden: int = 100,
@@ -122,12 +135,18 @@ class SPINN(nn.Module):
         z_length = float(options.pop("z_length", 0.1 * 4.35e-2 / 1.22e-3))
         seed = options.pop("seed", 0)
         time_features = int(options.pop("time_features", 0))
+        harmonics = options.pop("pressure_harmonics", None)
+        harmonics = (n_samples - 1) // 2 if harmonics is None else harmonics
         if options:
             raise ValueError(f"unknown SPINN option(s) {sorted(options)}; allowed: channels, "
-                             "kernel, width, af_width, z_length, seed, time_features")
+                             "kernel, width, af_width, z_length, seed, time_features, "
+                             "pressure_harmonics")
         if time_features < 0:
             raise ValueError(f"time_features = {time_features} is outside the allowed range "
                              ">= 0")
+        if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
+            raise ValueError(f"pressure_harmonics = {harmonics!r} is outside the allowed "
+                             "range: integer >= 1")
         if not (len(channels) >= 1 and min(channels) >= 1 and kernel >= 1 and kernel % 2 == 1):
             raise ValueError(f"channels = {channels}, kernel = {kernel}; allowed: positive "
                              "channels, odd kernel")
@@ -135,12 +154,13 @@ class SPINN(nn.Module):
             raise ValueError(f"z_length = {z_length} is outside the allowed range (0, inf)")
         self.options = {"channels": list(channels), "kernel": kernel, "width": width,
                         "af_width": af_width, "z_length": z_length, "seed": seed,
-                        "time_features": time_features,
+                        "time_features": time_features, "pressure_harmonics": harmonics,
                         "hidden": hidden, "layers": layers}
         self.n_samples, self.n_aug, self.encoding = n_samples, n_aug, encoding
         self.z_length = z_length
         self.code_size = encoding + n_aug
         self.time_features = time_features
+        self.harmonics = harmonics
         n_time = 2 * time_features if time_features else 1
         gen_state = torch.random.get_rng_state()
         torch.manual_seed(int(seed))
@@ -148,10 +168,11 @@ class SPINN(nn.Module):
         self.decoder = Decoder(self.encoder, encoding, channels, kernel, width)
         self.af = _mlp([encoding, af_width, af_width, af_width, n_samples], nn.ReLU)
         self.pinn = _mlp([2 + n_time + self.code_size] + [hidden] * layers + [3], nn.Tanh)
+        self.pressure = _mlp([self.code_size] + [af_width] * 3 + [2 * harmonics + 1], nn.ReLU)
         torch.random.set_rng_state(gen_state)
         # fixed affine maps (set by spinn.train from the data; saved in the state dict)
-        self.register_buffer("out_shift", torch.zeros(3))      # non-dimensional p, u_z, u_r
-        self.register_buffer("out_scale", torch.ones(3))
+        self.register_buffer("out_shift", torch.zeros(4))      # non-dimensional p_0, u_z, u_r, G
+        self.register_buffer("out_scale", torch.ones(4))
         self.register_buffer("bp_affine", torch.tensor([0.0, 1.0]))  # p_nd -> normalised BP
         self.register_buffer("code_shift", torch.zeros(self.code_size))  # tag standardisation
         self.register_buffer("code_scale", torch.ones(self.code_size))
@@ -170,19 +191,59 @@ class SPINN(nn.Module):
         return self.af(code[:, :self.encoding])
 
     def bp(self, code, head: str = "pinn"):
-        """Tag -> normalised BP (B, L): the sPINN's pressure on the inlet centreline
-        (r = 0, z = 0) at the beat's L sample times (``head="pinn"``), or the AF network's
-        prediction (``head="af"``)."""
+        """Tag -> normalised BP (B, L): the sPINN's inlet pressure p_0 at the beat's L sample
+        times (``head="pinn"``), or the AF network's prediction (``head="af"``)."""
         if head == "af":
             return self.af_bp(code)
         if head != "pinn":
             raise ValueError(f"head = {head!r} is not one of 'pinn', 'af'")
-        b, n = code.shape[0], self.n_samples
+        return self.bp_affine[0] + self.bp_affine[1] * self.inlet_pressure(code)
+
+    def inlet_pressure(self, code):
+        """Tags (B, M+k) -> non-dimensional inlet pressure p_0 (B, L) at the L sample times
+        t_j = 2 pi j / L (equal to `fields` at z = 0, any r)."""
+        n = self.n_samples
         t = (2 * math.pi / n) * torch.arange(n, dtype=code.dtype, device=code.device)
-        t = t.repeat(b)
-        zeros = torch.zeros_like(t)
-        p, _, _ = self.fields(zeros, zeros, t, code.repeat_interleave(n, dim=0))
-        return (self.bp_affine[0] + self.bp_affine[1] * p).view(b, n)
+        coef = self.pressure((code - self.code_shift) / self.code_scale)
+        return self.out_shift[0] + self.out_scale[0] * coef @ self._basis(t).T
+
+    def _basis(self, t):
+        """(N, 2K+1): 1, cos(k t), sin(k t), k = 1..K, scaled so that unit coefficients
+        give an O(1) beat."""
+        k = torch.arange(1, self.harmonics + 1, dtype=t.dtype, device=t.device)
+        kt = t[:, None] * k[None, :]
+        return torch.cat([torch.ones_like(t)[:, None], torch.cos(kt) / k, torch.sin(kt) / k],
+                         dim=1)
+
+    @torch.no_grad()
+    def pressure_from_af(self) -> None:
+        """Set the pressure head so that the inlet pressure equals the AF network's BP beat,
+        projected on the series (exact but for the Nyquist component of an even-length
+        beat), under the current tag standardisation and output scales.  The two networks
+        have the same layers; the first absorbs the standardisation (the y entries get zero
+        weight), the last maps samples to series coefficients by least squares.  spinn.train
+        calls it at the start of phase 2: the sPINN starts from the BP that phase 1 learnt."""
+        lin_af = [m for m in self.af if isinstance(m, nn.Linear)]
+        lin_p = [m for m in self.pressure if isinstance(m, nn.Linear)]
+        if [m.out_features for m in lin_af[:-1]] != [m.out_features for m in lin_p[:-1]]:
+            raise ValueError("the AF network and the pressure head differ in width")
+        m_ = self.encoding
+        shift, scale = self.code_shift[:m_], self.code_scale[:m_]
+        lin_p[0].weight.zero_()
+        lin_p[0].weight[:, :m_] = lin_af[0].weight * scale
+        lin_p[0].bias.copy_(lin_af[0].bias + lin_af[0].weight @ shift)
+        for a, b in zip(lin_af[1:-1], lin_p[1:-1]):
+            b.weight.copy_(a.weight)
+            b.bias.copy_(a.bias)
+        n = self.n_samples
+        t = (2 * math.pi / n) * torch.arange(n, dtype=self.code_shift.dtype,
+                                             device=self.code_shift.device)
+        pinv = torch.linalg.pinv(self._basis(t))                     # (2K+1, L)
+        y0, y1 = self.bp_affine
+        s0, m0 = self.out_scale[0], self.out_shift[0]
+        w, bias = lin_af[-1].weight, lin_af[-1].bias                 # (L, width), (L,)
+        lin_p[-1].weight.copy_(pinv @ w / (y1 * s0))
+        lin_p[-1].bias.copy_(pinv @ ((bias - y0) / (y1 * s0) - m0 / s0))
 
     # -- sPINN component -----------------------------------------------------------------
     def fields(self, r, z, t, code):
@@ -195,8 +256,9 @@ class SPINN(nn.Module):
         else:
             x = torch.stack([2 * r - 1, 2 * z / self.z_length - 1, t / math.pi - 1], dim=1)
         code = (code - self.code_shift) / self.code_scale
-        o = self.pinn(torch.cat([x, code], dim=1)) * self.out_scale + self.out_shift
-        return o[:, 0], o[:, 1], o[:, 2]
+        o = self.pinn(torch.cat([x, code], dim=1)) * self.out_scale[1:] + self.out_shift[1:]
+        p0 = (self.pressure(code) * self._basis(t)).sum(dim=1)
+        return self.out_shift[0] + self.out_scale[0] * p0 + z * o[:, 2], o[:, 0], o[:, 1]
 
     def forward(self, r, z, t, resistance, aug):
         """The combined model f(x_k) of 7.3.2: points and beats -> p, u_z, u_r."""
@@ -208,4 +270,4 @@ class SPINN(nn.Module):
         return {"n_samples": self.n_samples, "n_aug": self.n_aug, "encoding": self.encoding,
                 "code_size": self.code_size, "options": dict(self.options),
                 "parameters": {k: count(getattr(self, k)) for k in
-                               ("encoder", "decoder", "af", "pinn")}}
+                               ("encoder", "decoder", "af", "pinn", "pressure")}}

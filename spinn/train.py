@@ -2,14 +2,20 @@
 
 * Phase 1: encoder + decoder + AF, loss 0.65 L_recon + 0.35 L_AF (eq. 41, means of squares
   of normalised signals).
-* Phase 2: sPINN with the encoder frozen, loss eq. 42 (`spinn.physics`); phase 3: the same
-  with the encoder trained too.  The decoder and AF are not used after phase 1 (a copy of the
+* Phase 2: sPINN (and its pressure head) with the encoder frozen, loss eq. 42
+  (`spinn.physics`) plus our term L_bp, the inlet pressure's mean square error at all L
+  sample times of every beat of the minibatch (one pressure-head pass per beat: cheap; the
+  paper's data points sample it sparsely); phase 3: the same with the encoder trained too.
+  At the start of phase 2 the pressure head is set to reproduce the AF network's BP
+  (`SPINN.pressure_from_af`) and stays fixed during phase 2, so the fields learn around the
+  BP that phase 1 learnt; phase 3 trains it with the rest.  The decoder and AF are not used after phase 1 (a copy of the
   model at the end of phase 1 is written to ``out_dir/phase1`` for the encoder + AF
   baseline).
 * NAdam (a fresh optimiser per phase), ``ReduceLROnPlateau`` on the epoch's mean loss or
   ``CosineAnnealingLR`` over the phase; adaptive loss weights (`AdaptiveWeights`).
-* An epoch is one pass over the training beats in minibatches of ``batch_beats`` (at most
-  ``steps_per_epoch`` minibatches when that is > 0).  Each phase-2/3 step draws collocation
+* An epoch is one pass over the training beats in minibatches of ``batch_beats``
+  (``phase1_batch_beats`` in phase 1 when > 0; at most ``steps_per_epoch`` minibatches when
+  that is > 0).  ``phase3_lr`` (> 0) replaces ``lr`` in phase 3.  Each phase-2/3 step draws collocation
   points for its beats (`sample_collocation`); the reference values of the IC and
   inlet/outlet points come from tables of `spinn.fields.reference_fields` built once for all
   beats (vectorised), on the nodes of `spinn.physics.Grid`.
@@ -22,7 +28,8 @@
 
 Non-dimensional output scales (`SPINN.out_shift`/`out_scale`) and U are set from the
 training reference fields: U = RMS of u_z (``physics.velocity = "auto"``), and the network's
-raw outputs are multiplied by the standard deviations of p, u_z, u_r (non-dimensional); data,
+raw outputs are multiplied by the standard deviations of p, u_z, u_r and of the mean axial
+pressure gradient G over the domain (non-dimensional, `spinn.model`'s pressure split); data,
 IC, wall and stitch residuals are divided by the same scales before squaring so that the
 velocity and pressure parts of a term weigh alike.
 """
@@ -52,12 +59,14 @@ DEFAULTS: dict = {
     "seed": 0,
     "dtype": "float32",
     "model": {"encoding": 47, "hidden": 100, "layers": 6, "channels": [16, 32, 32],
-              "kernel": 5, "width": 128, "af_width": 128, "time_features": 0},
+              "kernel": 5, "width": 128, "af_width": 128, "time_features": 0,
+              "pressure_harmonics": 0},
     "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5, "n_r": 16,
                 "n_z": 9, "pde": 512, "ic": 128, "bc": 128, "data": 256,
                 "eval_points": 2048},
     "train": {"phase1_epochs": 10, "phase2_epochs": 5, "phase3_epochs": 5,
-              "batch_beats": 32, "steps_per_epoch": 0, "lr": 3e-4, "phase1_lr": 1e-3,
+              "batch_beats": 32, "phase1_batch_beats": 0, "steps_per_epoch": 0, "lr": 3e-4,
+              "phase1_lr": 1e-3, "phase3_lr": 0.0,
               "scheduler": "plateau", "plateau_factor": 0.5, "plateau_patience": 5,
               "recon_weight": 0.65, "af_weight": 0.35, "adaptive": True,
               "adaptive_alpha": 0.9, "adaptive_every": 10, "adaptive_mode": "norm",
@@ -102,14 +111,17 @@ def check_config(config: dict) -> dict:
                  "threads"):
         integer("train", name, 0)
     integer("train", "batch_beats", 1)
+    integer("train", "phase1_batch_beats", 0)
     integer("train", "adaptive_every", 1)
     for name in ("pde", "ic", "bc", "data", "eval_points"):
         integer("physics", name, 1)
     integer("physics", "wall_iterations", 1)
     integer("physics", "n_r", 2)
     integer("physics", "n_z", 2)
-    for name in ("lr", "phase1_lr"):
-        if not (isinstance(t[name], (int, float)) and 0 < t[name] < 1):
+    integer("model", "pressure_harmonics", 0)
+    for name in ("lr", "phase1_lr", "phase3_lr"):
+        low = 0 if name == "phase3_lr" else 1e-300          # phase3_lr 0: the same as lr
+        if not (isinstance(t[name], (int, float)) and low <= t[name] < 1):
             raise ValueError(f"train.{name} = {t[name]!r} is outside the allowed range (0, 1)")
     bad = set(t["adaptive_terms"]) - set(LOSS_TERMS[1:])
     if bad or not isinstance(t["weights"], dict) or set(t["weights"]) - set(LOSS_TERMS):
@@ -194,7 +206,7 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
             tags = model.encode(beats.res[idx], beats.aug[idx])
     else:
         tags = model.encode(beats.res[idx], beats.aug[idx])
-    s_p, s_u, s_r = (float(v) for v in model.out_scale)
+    s_p, s_u, s_r, _ = (float(v) for v in model.out_scale)
     a2 = beats.alpha2[idx]
     g = lambda x: x.to(device=dev, dtype=dt)                            # noqa: E731
     ph = cfg["physics"]
@@ -239,7 +251,10 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     p, uz, _ = model.fields(g(grid.r)[ir], zz, g(grid.t)[it], tags[bd])
     l_data = torch.mean(((p - beats.data_p[gd, side, it]) / s_p) ** 2
                         + ((uz - beats.data_uz[gd, ir, side, it]) / s_u) ** 2)
-    return {"pde": l_pde, "ic": l_ic, "bc": l_bc, "data": l_data, "stitch": l_stitch}
+    # the inlet pressure (the BP beat) at all L sample times of every batch beat
+    l_bp = torch.mean(((model.inlet_pressure(tags) - beats.data_p[idx, 0]) / s_p) ** 2)
+    return {"pde": l_pde, "ic": l_ic, "bc": l_bc, "data": l_data, "stitch": l_stitch,
+            "bp": l_bp}
 
 
 _GEN: list = [None]         # the sampling generator of the running training (module state)
@@ -338,8 +353,9 @@ def _optimiser(model: SPINN, phase: int, cfg: dict):
         params = list(model.pinn.parameters())
         lr = t["lr"]
     else:
-        params = [*model.encoder.parameters(), *model.pinn.parameters()]
-        lr = t["lr"]
+        params = [*model.encoder.parameters(), *model.pinn.parameters(),
+                  *model.pressure.parameters()]
+        lr = t["phase3_lr"] or t["lr"]
     opt = torch.optim.NAdam(params, lr=lr)
     if t["scheduler"] == "cosine":
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(
@@ -351,9 +367,10 @@ def _optimiser(model: SPINN, phase: int, cfg: dict):
 
 
 def _set_frozen(model: SPINN, phase: int) -> None:
-    for name in ("encoder", "decoder", "af", "pinn"):
-        on = (phase == 1 and name != "pinn") or (phase == 2 and name == "pinn") or \
-            (phase == 3 and name in ("encoder", "pinn"))
+    for name in ("encoder", "decoder", "af", "pinn", "pressure"):
+        on = (phase == 1 and name in ("encoder", "decoder", "af")) or \
+            (phase == 2 and name == "pinn") or \
+            (phase == 3 and name in ("encoder", "pinn", "pressure"))
         for p in getattr(model, name).parameters():
             p.requires_grad_(on)
 
@@ -364,7 +381,8 @@ def build_model(cfg: dict, data, scales: Scales) -> SPINN:
                  encoding=m["encoding"], hidden=m["hidden"], layers=m["layers"],
                  channels=m["channels"], kernel=m["kernel"], width=m["width"],
                  af_width=m["af_width"], z_length=scales.z_length, seed=cfg["seed"],
-                 time_features=m["time_features"])
+                 time_features=m["time_features"],
+                 pressure_harmonics=m["pressure_harmonics"] or None)
 
 
 def train(config: dict, data, out_dir, resume: bool = True, device: str | None = None,
@@ -401,10 +419,13 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     model = build_model(cfg, data, scales).to(device=dev, dtype=dtype)
     # output scales from the reference fields (non-dimensional), BP map p_nd -> normalised
     if need_tables:
-        sd = [float(train_b.data_p.std()), float(train_b.data_uz.std()), train_b.ur_sd]
-        mean = [float(train_b.data_p.mean()), float(train_b.data_uz.mean()), 0.0]
+        grad = (train_b.data_p[:, 1] - train_b.data_p[:, 0]) / grid.z_length
+        sd = [float(train_b.data_p.std()), float(train_b.data_uz.std()), train_b.ur_sd,
+              float(grad.std())]
+        mean = [float(train_b.data_p.mean()), float(train_b.data_uz.mean()), 0.0,
+                float(grad.mean())]
     else:
-        sd, mean = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
+        sd, mean = [1.0] * 4, [0.0] * 4
     model.out_scale.copy_(torch.tensor([max(v, 1e-12) for v in sd]))
     model.out_shift.copy_(torch.tensor(mean))
     y0 = float(data.normalise_bp(scales.p_si(0.0)))
@@ -478,6 +499,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                     model.code_shift.copy_(tags.mean(dim=0))
                     model.code_scale.copy_(tags.std(dim=0).clamp_min(1e-3)
                                            if train_b.n > 1 else torch.ones_like(tags[0]))
+                    model.pressure_from_af()
                 res, rel = ns_residual_metric(model, val_b if val_b.n else train_b, scales,
                                               grid, ph["eval_points"], cfg["seed"])
                 history.append({"phase": phase, "epoch": epoch_global, "phase_epoch": 0,
@@ -485,7 +507,8 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                 epoch_global += 1
         tic = time.perf_counter()
         order = torch.randperm(train_b.n, generator=_GEN[0]).to(dev)
-        k = t_cfg["batch_beats"]
+        k = t_cfg["phase1_batch_beats"] if phase == 1 and t_cfg["phase1_batch_beats"] \
+            else t_cfg["batch_beats"]
         batches = [order[i:i + k] for i in range(0, train_b.n, k)]
         if t_cfg["steps_per_epoch"]:
             batches = batches[:t_cfg["steps_per_epoch"]]

@@ -1,6 +1,8 @@
 """sPINN architecture: shapes, the paper's sizes, seeding, the BP head, derivatives."""
 import math
 
+import numpy as np
+
 import pytest
 import torch
 
@@ -48,16 +50,38 @@ def test_seeded_and_leaves_global_rng_alone():
     assert not torch.equal(a.pinn[0].weight, c.pinn[0].weight)
 
 
-def test_bp_head_is_the_inlet_centreline_pressure():
+def test_bp_head_is_the_inlet_pressure_at_any_radius():
     m = SPINN(16, 1).double()
     m.bp_affine.copy_(torch.tensor([0.5, 2.0]))
-    m.out_scale.copy_(torch.tensor([30.0, 1.0, 1e-3]))
+    m.out_scale.copy_(torch.tensor([30.0, 1.0, 1e-3, 0.05]))
+    m.out_shift.copy_(torch.tensor([2.0, 0.1, 0.0, -0.01]))
     code = m.encode(torch.randn(2, 16, dtype=torch.float64), torch.randn(2, 1,
                                                                           dtype=torch.float64))
     t = 2 * math.pi * torch.arange(16, dtype=torch.float64) / 16
     zero = torch.zeros(16, dtype=torch.float64)
-    p, _, _ = m.fields(zero, zero, t, code[1:].expand(16, -1))
+    tag = code[1:].expand(16, -1)
+    p, _, _ = m.fields(zero, zero, t, tag)
     assert torch.allclose(m.bp(code)[1], 0.5 + 2.0 * p)
+    p_wall, _, _ = m.fields(zero + 0.9, zero, t, tag)
+    assert torch.allclose(p_wall, p, rtol=0, atol=1e-12)
+
+
+def test_pressure_split_gives_the_axial_gradient_its_own_scale():
+    """p = p_0(t) + z G: the axial gradient is the G output (scale out_scale[3]) however
+    large the pressure's own scale (out_scale[0])."""
+    m = SPINN(16, 1).double()
+    code = m.encode(torch.randn(1, 16, dtype=torch.float64),
+                    torch.randn(1, 1, dtype=torch.float64)).detach().expand(50, -1)
+    g = torch.Generator().manual_seed(1)
+    r, z, t = (torch.rand(50, generator=g, dtype=torch.float64) for _ in range(3))
+    z = z.requires_grad_(True)
+    grads = []
+    for p_scale in (1.0, 1e6):
+        m.out_scale.copy_(torch.tensor([p_scale, 1.0, 1.0, 1e-3]))
+        p, _, _ = m.fields(r, z, t, code)
+        grads.append(torch.autograd.grad(p.sum(), z)[0])
+    assert torch.allclose(grads[0], grads[1], rtol=1e-12, atol=0)
+    assert 0 < grads[0].abs().max() < 1e-2
 
 
 def test_second_derivatives_exist():
@@ -75,5 +99,28 @@ def test_bad_input():
         SPINN(4, 2)
     with pytest.raises(ValueError, match="unknown"):
         SPINN(64, 2, colour="red")
+    with pytest.raises(ValueError, match="pressure_harmonics"):
+        SPINN(64, 2, pressure_harmonics=0)
     with pytest.raises(ValueError, match="head"):
         SPINN(64, 2).bp(torch.zeros(1, 49), head="decoder")
+
+
+def test_pressure_head_starts_from_the_af_beat():
+    """After `pressure_from_af` the sPINN's BP equals the AF network's beat less its Nyquist
+    component (numpy's FFT as the reference), for any standardisation and output scales."""
+    m = SPINN(20, 2).double()
+    g = torch.Generator().manual_seed(2)
+    m.code_shift.copy_(torch.randn(49, generator=g, dtype=torch.float64))
+    m.code_scale.copy_(torch.rand(49, generator=g, dtype=torch.float64) + 0.5)
+    m.out_shift.copy_(torch.tensor([3.0, 0.0, 0.0, 0.0]))
+    m.out_scale.copy_(torch.tensor([40.0, 1.0, 1.0, 1.0]))
+    m.bp_affine.copy_(torch.tensor([-0.2, 0.03]))
+    code = m.encode(torch.randn(4, 20, generator=g, dtype=torch.float64),
+                    torch.randn(4, 2, generator=g, dtype=torch.float64))
+    m.pressure_from_af()
+    af = m.bp(code, head="af").detach().numpy()
+    spectrum = np.fft.rfft(af, axis=1)
+    spectrum[:, -1] = 0                                   # the Nyquist bin of 20 samples
+    expected = np.fft.irfft(spectrum, n=20, axis=1)
+    assert np.abs(m.bp(code).detach().numpy() - expected).max() < 1e-10 * np.abs(af).max()
+    assert np.abs(af - expected).max() > 1e-6            # the case is not trivial

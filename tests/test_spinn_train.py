@@ -19,7 +19,7 @@ TINY = {"seed": 1,
         "physics": {"pde": 64, "ic": 32, "bc": 16, "data": 64, "eval_points": 256,
                     "n_r": 8, "n_z": 5},
         "train": {"phase1_epochs": 6, "phase2_epochs": 6, "phase3_epochs": 4,
-                  "batch_beats": 6, "lr": 1e-3, "phase1_lr": 3e-3, "adaptive_every": 5,
+                  "batch_beats": 6, "lr": 3e-3, "phase1_lr": 3e-3, "adaptive_every": 5,
                   "threads": 1}}
 
 
@@ -50,7 +50,7 @@ def test_every_loss_term_decreases(trained):
     for term in ("recon", "af"):
         assert float(p1[-1][term]) < float(p1[0][term]), term
     phys = [r for r in rows if r["phase"] in ("2", "3") and r["pde"]]
-    for term in ("pde", "ic", "bc", "data", "stitch"):
+    for term in ("pde", "ic", "bc", "data", "stitch", "bp"):
         assert float(phys[-1][term]) < float(phys[0][term]), term
 
 
