@@ -117,7 +117,14 @@ class SPINN(nn.Module):
     ``width`` (encoder/decoder linear width, 128), ``af_width`` (128), ``z_length``
     (domain length L_D / a_bar, non-dimensional, default 3.57 = 0.1 x the 4.35 cm segment
     over 1.22 mm), ``seed`` (weight initialisation, default 0), ``time_features`` (0),
-    ``pressure_harmonics`` (K of the inlet-pressure series, default (n_samples - 1) // 2).
+    ``pressure_harmonics`` (K of the inlet-pressure series, default (n_samples - 1) // 2),
+    ``pressure_conditioning`` (C, default 0: the 6 x 100 network also reads the series'
+    mean and first C harmonics' coefficients, detached: the flow of the linearised tube is
+    a linear function of the pressure harmonics, so the fields need not relearn the BP from
+    the tag), ``time_series`` (K_t, default 0; exclusive with ``time_features``: the
+    network reads r, z and the tag only and outputs, per field, the 2 K_t + 1 coefficients
+    of a trigonometric series in t: exactly periodic fields, time derivatives through the
+    basis, no spectral bias in t; a departure from the paper's t input).
     """
 
     def __init__(self, n_samples: int, n_aug: int, encoding: int = 47, hidden: int = 100,
@@ -135,18 +142,29 @@ class SPINN(nn.Module):
         z_length = float(options.pop("z_length", 0.1 * 4.35e-2 / 1.22e-3))
         seed = options.pop("seed", 0)
         time_features = int(options.pop("time_features", 0))
+        time_series = options.pop("time_series", 0)
         harmonics = options.pop("pressure_harmonics", None)
         harmonics = (n_samples - 1) // 2 if harmonics is None else harmonics
+        conditioning = options.pop("pressure_conditioning", 0)
         if options:
             raise ValueError(f"unknown SPINN option(s) {sorted(options)}; allowed: channels, "
                              "kernel, width, af_width, z_length, seed, time_features, "
-                             "pressure_harmonics")
+                             "pressure_harmonics, pressure_conditioning, time_series")
+        if isinstance(time_series, bool) or not isinstance(time_series, int) or time_series < 0:
+            raise ValueError(f"time_series = {time_series!r} is outside the allowed range: "
+                             "integer >= 0")
+        if time_series and time_features:
+            raise ValueError("time_series and time_features exclude each other; set one to 0")
         if time_features < 0:
             raise ValueError(f"time_features = {time_features} is outside the allowed range "
                              ">= 0")
         if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
             raise ValueError(f"pressure_harmonics = {harmonics!r} is outside the allowed "
                              "range: integer >= 1")
+        if isinstance(conditioning, bool) or not isinstance(conditioning, int) \
+                or not 0 <= conditioning <= harmonics:
+            raise ValueError(f"pressure_conditioning = {conditioning!r} is outside the allowed "
+                             f"range: integer 0-{harmonics} (pressure_harmonics)")
         if not (len(channels) >= 1 and min(channels) >= 1 and kernel >= 1 and kernel % 2 == 1):
             raise ValueError(f"channels = {channels}, kernel = {kernel}; allowed: positive "
                              "channels, odd kernel")
@@ -155,19 +173,25 @@ class SPINN(nn.Module):
         self.options = {"channels": list(channels), "kernel": kernel, "width": width,
                         "af_width": af_width, "z_length": z_length, "seed": seed,
                         "time_features": time_features, "pressure_harmonics": harmonics,
+                        "pressure_conditioning": conditioning, "time_series": time_series,
                         "hidden": hidden, "layers": layers}
         self.n_samples, self.n_aug, self.encoding = n_samples, n_aug, encoding
         self.z_length = z_length
         self.code_size = encoding + n_aug
         self.time_features = time_features
+        self.time_series = time_series
         self.harmonics = harmonics
-        n_time = 2 * time_features if time_features else 1
+        self.conditioning = conditioning
+        n_cond = 2 * conditioning + 1 if conditioning else 0
+        n_time = 2 * time_features if time_features else (0 if time_series else 1)
+        n_out = 3 * (2 * time_series + 1) if time_series else 3
         gen_state = torch.random.get_rng_state()
         torch.manual_seed(int(seed))
         self.encoder = Encoder(n_samples, n_aug, encoding, channels, kernel, width)
         self.decoder = Decoder(self.encoder, encoding, channels, kernel, width)
         self.af = _mlp([encoding, af_width, af_width, af_width, n_samples], nn.ReLU)
-        self.pinn = _mlp([2 + n_time + self.code_size] + [hidden] * layers + [3], nn.Tanh)
+        self.pinn = _mlp([2 + n_time + self.code_size + n_cond] + [hidden] * layers + [n_out],
+                         nn.Tanh)
         self.pressure = _mlp([self.code_size] + [af_width] * 3 + [2 * harmonics + 1], nn.ReLU)
         torch.random.set_rng_state(gen_state)
         # fixed affine maps (set by spinn.train from the data; saved in the state dict)
@@ -207,10 +231,11 @@ class SPINN(nn.Module):
         coef = self.pressure((code - self.code_shift) / self.code_scale)
         return self.out_shift[0] + self.out_scale[0] * coef @ self._basis(t).T
 
-    def _basis(self, t):
-        """(N, 2K+1): 1, cos(k t), sin(k t), k = 1..K, scaled so that unit coefficients
-        give an O(1) beat."""
-        k = torch.arange(1, self.harmonics + 1, dtype=t.dtype, device=t.device)
+    def _basis(self, t, harmonics: int | None = None):
+        """(N, 2K+1): 1, cos(k t) / k, sin(k t) / k, k = 1..K (K = ``harmonics``, default
+        the pressure series'), so that unit coefficients give an O(1) beat and an O(1)
+        time derivative."""
+        k = torch.arange(1, (harmonics or self.harmonics) + 1, dtype=t.dtype, device=t.device)
         kt = t[:, None] * k[None, :]
         return torch.cat([torch.ones_like(t)[:, None], torch.cos(kt) / k, torch.sin(kt) / k],
                          dim=1)
@@ -248,16 +273,27 @@ class SPINN(nn.Module):
     # -- sPINN component -----------------------------------------------------------------
     def fields(self, r, z, t, code):
         """Non-dimensional (r, z, t) (N,) each and tags (N, M+k) -> p, u_z, u_r (N,) each."""
-        if self.time_features:
+        xz = [2 * r - 1, 2 * z / self.z_length - 1]
+        if self.time_series:
+            x = torch.stack(xz, dim=1)
+        elif self.time_features:
             k = torch.arange(1, self.time_features + 1, dtype=t.dtype, device=t.device)
             kt = t[:, None] * k[None, :]
-            x = torch.cat([torch.stack([2 * r - 1, 2 * z / self.z_length - 1], dim=1),
-                           torch.sin(kt), torch.cos(kt)], dim=1)
+            x = torch.cat([torch.stack(xz, dim=1), torch.sin(kt), torch.cos(kt)], dim=1)
         else:
-            x = torch.stack([2 * r - 1, 2 * z / self.z_length - 1, t / math.pi - 1], dim=1)
+            x = torch.stack([*xz, t / math.pi - 1], dim=1)
         code = (code - self.code_shift) / self.code_scale
-        o = self.pinn(torch.cat([x, code], dim=1)) * self.out_scale[1:] + self.out_shift[1:]
-        p0 = (self.pressure(code) * self._basis(t)).sum(dim=1)
+        coef = self.pressure(code)
+        inputs = [x, code]
+        if self.conditioning:
+            k, c = self.harmonics, self.conditioning
+            inputs.append(torch.cat([coef[:, :c + 1], coef[:, k + 1:k + 1 + c]], dim=1).detach())
+        o = self.pinn(torch.cat(inputs, dim=1))
+        if self.time_series:
+            basis = self._basis(t, self.time_series)
+            o = (o.view(-1, 3, basis.shape[1]) * basis[:, None, :]).sum(dim=2)
+        o = o * self.out_scale[1:] + self.out_shift[1:]
+        p0 = (coef * self._basis(t)).sum(dim=1)
         return self.out_shift[0] + self.out_scale[0] * p0 + z * o[:, 2], o[:, 0], o[:, 1]
 
     def forward(self, r, z, t, resistance, aug):

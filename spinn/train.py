@@ -15,7 +15,9 @@
   ``CosineAnnealingLR`` over the phase; adaptive loss weights (`AdaptiveWeights`).
 * An epoch is one pass over the training beats in minibatches of ``batch_beats``
   (``phase1_batch_beats`` in phase 1 when > 0; at most ``steps_per_epoch`` minibatches when
-  that is > 0).  ``phase3_lr`` (> 0) replaces ``lr`` in phase 3.  Each phase-2/3 step draws collocation
+  that is > 0).  ``phase3_lr`` (> 0): the learning rate of the pre-trained encoder and
+  pressure head in phase 3 (the 6 x 100 network keeps ``lr``), so that fine-tuning them
+  does not undo what phases 1-2 learnt.  Each phase-2/3 step draws collocation
   points for its beats (`sample_collocation`); the reference values of the IC and
   inlet/outlet points come from tables of `spinn.fields.reference_fields` built once for all
   beats (vectorised), on the nodes of `spinn.physics.Grid`.
@@ -60,7 +62,8 @@ DEFAULTS: dict = {
     "dtype": "float32",
     "model": {"encoding": 47, "hidden": 100, "layers": 6, "channels": [16, 32, 32],
               "kernel": 5, "width": 128, "af_width": 128, "time_features": 0,
-              "pressure_harmonics": 0},
+              "pressure_harmonics": 0, "pressure_conditioning": 0,
+              "time_series": 0},
     "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5, "n_r": 16,
                 "n_z": 9, "pde": 512, "ic": 128, "bc": 128, "data": 256,
                 "eval_points": 2048},
@@ -353,10 +356,14 @@ def _optimiser(model: SPINN, phase: int, cfg: dict):
         params = list(model.pinn.parameters())
         lr = t["lr"]
     else:
-        params = [*model.encoder.parameters(), *model.pinn.parameters(),
-                  *model.pressure.parameters()]
-        lr = t["phase3_lr"] or t["lr"]
-    opt = torch.optim.NAdam(params, lr=lr)
+        pretrained = [*model.encoder.parameters(), *model.pressure.parameters()]
+        params = [*pretrained, *model.pinn.parameters()]
+        lr = t["lr"]
+    if phase == 3 and t["phase3_lr"]:
+        opt = torch.optim.NAdam([{"params": pretrained, "lr": t["phase3_lr"]},
+                                 {"params": list(model.pinn.parameters())}], lr=lr)
+    else:
+        opt = torch.optim.NAdam(params, lr=lr)
     if t["scheduler"] == "cosine":
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, T_max=max(1, t[f"phase{phase}_epochs"]))
@@ -382,7 +389,9 @@ def build_model(cfg: dict, data, scales: Scales) -> SPINN:
                  channels=m["channels"], kernel=m["kernel"], width=m["width"],
                  af_width=m["af_width"], z_length=scales.z_length, seed=cfg["seed"],
                  time_features=m["time_features"],
-                 pressure_harmonics=m["pressure_harmonics"] or None)
+                 pressure_harmonics=m["pressure_harmonics"] or None,
+                 pressure_conditioning=m["pressure_conditioning"],
+                 time_series=m["time_series"])
 
 
 def train(config: dict, data, out_dir, resume: bool = True, device: str | None = None,
@@ -533,7 +542,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
             for n, v in losses.items():
                 sums[n] = sums.get(n, 0.0) + float(v.detach())
         row = {n: v / len(batches) for n, v in sums.items()}
-        lr = opt.param_groups[0]["lr"]
+        lr = opt.param_groups[-1]["lr"]
         if isinstance(sched, torch.optim.lr_scheduler.ReduceLROnPlateau):
             sched.step(row["total"])
         else:

@@ -84,14 +84,36 @@ def test_pressure_split_gives_the_axial_gradient_its_own_scale():
     assert 0 < grads[0].abs().max() < 1e-2
 
 
-def test_second_derivatives_exist():
-    m = SPINN(16, 1).double()
+@pytest.mark.parametrize("options", [{}, {"time_series": 5}, {"pressure_conditioning": 3}])
+def test_second_derivatives_exist(options):
+    m = SPINN(16, 1, **options).double()
     code = m.encode(torch.randn(1, 16, dtype=torch.float64),
                     torch.randn(1, 1, dtype=torch.float64)).detach().expand(20, -1)
     g = torch.Generator().manual_seed(0)
     r, z, t = (torch.rand(20, generator=g, dtype=torch.float64) for _ in range(3))
     e1, e2, e3 = ns_residuals(lambda r, z, t: m.fields(r, z, t, code), r, z, t, 3.0, 30.0)
     assert all(torch.isfinite(e).all() and e.abs().max() > 0 for e in (e1, e2, e3))
+
+
+def test_time_series_fields_are_periodic_and_match_finite_differences():
+    """time_series: the network reads (r, z, tag); fields are trigonometric series in t,
+    exactly 2 pi periodic, and autograd's d/dt agrees with a central difference."""
+    m = SPINN(16, 1, time_series=4).double()
+    lin = [x for x in m.pinn if isinstance(x, torch.nn.Linear)]
+    assert lin[0].in_features == 2 + 47 + 1 and lin[-1].out_features == 3 * 9
+    code = m.encode(torch.randn(1, 16, dtype=torch.float64),
+                    torch.randn(1, 1, dtype=torch.float64)).detach().expand(9, -1)
+    g = torch.Generator().manual_seed(3)
+    r, z = (torch.rand(9, generator=g, dtype=torch.float64) for _ in range(2))
+    t = torch.rand(9, generator=g, dtype=torch.float64).requires_grad_(True)
+    a = m.fields(r, z, t, code)
+    b = m.fields(r, z, t + 2 * math.pi, code)
+    for x, y in zip(a, b):
+        assert torch.allclose(x, y, rtol=0, atol=1e-12)
+    du = torch.autograd.grad(a[1].sum(), t)[0]
+    h = 1e-5
+    fd = (m.fields(r, z, t + h, code)[1] - m.fields(r, z, t - h, code)[1]) / (2 * h)
+    assert torch.allclose(du, fd.detach(), rtol=1e-6, atol=1e-9)
 
 
 def test_bad_input():
@@ -101,6 +123,10 @@ def test_bad_input():
         SPINN(64, 2, colour="red")
     with pytest.raises(ValueError, match="pressure_harmonics"):
         SPINN(64, 2, pressure_harmonics=0)
+    with pytest.raises(ValueError, match="pressure_conditioning"):
+        SPINN(64, 2, pressure_harmonics=4, pressure_conditioning=5)
+    with pytest.raises(ValueError, match="exclude"):
+        SPINN(64, 2, time_series=4, time_features=4)
     with pytest.raises(ValueError, match="head"):
         SPINN(64, 2).bp(torch.zeros(1, 49), head="decoder")
 
