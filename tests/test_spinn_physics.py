@@ -13,7 +13,16 @@ from spinn.fields import reference_fields
 from spinn.physics import (AdaptiveWeights, Grid, Scales, ns_residuals, sample_collocation,
                            wall_position, wall_residuals)
 
-torch.set_default_dtype(torch.float64)
+
+
+@pytest.fixture(autouse=True)
+def _float64():
+    """These closed-form checks run in float64; the default is restored afterwards (a
+    module-level switch leaked into every test collected with this file)."""
+    before = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    yield
+    torch.set_default_dtype(before)
 
 
 def _points(n=200, seed=0):
