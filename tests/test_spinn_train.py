@@ -79,25 +79,31 @@ class _Stop(Exception):
     pass
 
 
-def test_resume_is_exact(data, tmp_path):
-    cfg = {**TINY, "train": {**TINY["train"], "phase1_epochs": 2, "phase2_epochs": 2,
-                             "phase3_epochs": 1}}
+@pytest.mark.parametrize("stop_at", ["phase 2 epoch 1/", "phase 3 epoch 1/"])
+def test_resume_is_exact(data, tmp_path, stop_at):
+    """Stopped mid phase 2 or mid phase 3 (two learning rates there: ``phase3_lr``) and
+    resumed: the same loss curve as the uninterrupted run; with the cpu.toml architecture
+    (fields as series in t)."""
+    cfg = {**TINY, "model": {**TINY["model"], "time_features": 0, "time_series": 3},
+           "train": {**TINY["train"], "phase1_epochs": 2, "phase2_epochs": 2,
+                     "phase3_epochs": 2, "phase3_lr": 3e-4}}
     full = train(cfg, data, tmp_path / "full", log=_quiet)
     seen = []
 
-    def stop_mid_phase2(line):
+    def stop(line):
         seen.append(line)
-        if line.startswith("phase 2 epoch 1/"):
+        if line.startswith(stop_at):
             raise _Stop
 
     with pytest.raises(_Stop):
-        train(cfg, data, tmp_path / "cut", log=stop_mid_phase2)
+        train(cfg, data, tmp_path / "cut", log=stop)
     assert not (tmp_path / "cut" / "model.pt").exists()
     lines = []
     train(cfg, data, tmp_path / "cut", log=lines.append)
-    assert lines[0].startswith("resumed") and "phase 2, epoch 1" in lines[0]
+    phase = stop_at.split()[1]
+    assert lines[0].startswith("resumed") and f"phase {phase}, epoch 1" in lines[0]
     a, b = _rows(full / "losses.csv"), _rows(tmp_path / "cut" / "losses.csv")
-    assert len(a) == len(b) == 6
+    assert len(a) == len(b) == 7
     for ra, rb in zip(a, b):
         for k in ra:
             if k != "seconds" and ra[k]:
