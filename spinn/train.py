@@ -15,9 +15,9 @@
   ``CosineAnnealingLR`` over the phase; adaptive loss weights (`AdaptiveWeights`).
 * An epoch is one pass over the training beats in minibatches of ``batch_beats``
   (``phase1_batch_beats`` in phase 1 when > 0; at most ``steps_per_epoch`` minibatches when
-  that is > 0).  ``phase3_lr`` (> 0): the learning rate of the pre-trained encoder and
-  pressure head in phase 3 (the 6 x 100 network keeps ``lr``), so that fine-tuning them
-  does not undo what phases 1-2 learnt.  Each phase-2/3 step draws collocation
+  that is > 0).  ``phase3_lr`` and ``phase3_pinn_lr`` (> 0): the learning rates of the
+  encoder and pressure head and of the 6 x 100 network in phase 3 (0: ``lr``), so that
+  fine-tuning what phases 1-2 learnt does not undo it.  Each phase-2/3 step draws collocation
   points for its beats (`sample_collocation`); the reference values of the IC and
   inlet/outlet points come from tables of `spinn.fields.reference_fields` built once for all
   beats (vectorised), on the nodes of `spinn.physics.Grid`.
@@ -69,7 +69,7 @@ DEFAULTS: dict = {
                 "eval_points": 2048},
     "train": {"phase1_epochs": 10, "phase2_epochs": 5, "phase3_epochs": 5,
               "batch_beats": 32, "phase1_batch_beats": 0, "steps_per_epoch": 0, "lr": 3e-4,
-              "phase1_lr": 1e-3, "phase3_lr": 0.0,
+              "phase1_lr": 1e-3, "phase3_lr": 0.0, "phase3_pinn_lr": 0.0,
               "scheduler": "plateau", "plateau_factor": 0.5, "plateau_patience": 5,
               "recon_weight": 0.65, "af_weight": 0.35, "adaptive": True,
               "adaptive_alpha": 0.9, "adaptive_every": 10, "adaptive_mode": "norm",
@@ -122,8 +122,8 @@ def check_config(config: dict) -> dict:
     integer("physics", "n_r", 2)
     integer("physics", "n_z", 2)
     integer("model", "pressure_harmonics", 0)
-    for name in ("lr", "phase1_lr", "phase3_lr"):
-        low = 0 if name == "phase3_lr" else 1e-300          # phase3_lr 0: the same as lr
+    for name in ("lr", "phase1_lr", "phase3_lr", "phase3_pinn_lr"):
+        low = 0 if name.startswith("phase3") else 1e-300     # phase3_*lr 0: the same as lr
         if not (isinstance(t[name], (int, float)) and low <= t[name] < 1):
             raise ValueError(f"train.{name} = {t[name]!r} is outside the allowed range (0, 1)")
     bad = set(t["adaptive_terms"]) - set(LOSS_TERMS[1:])
@@ -359,6 +359,8 @@ def _optimiser(model: SPINN, phase: int, cfg: dict):
         pretrained = [*model.encoder.parameters(), *model.pressure.parameters()]
         params = [*pretrained, *model.pinn.parameters()]
         lr = t["lr"]
+    if phase == 3:
+        lr = t["phase3_pinn_lr"] or t["lr"]
     if phase == 3 and t["phase3_lr"]:
         opt = torch.optim.NAdam([{"params": pretrained, "lr": t["phase3_lr"]},
                                  {"params": list(model.pinn.parameters())}], lr=lr)

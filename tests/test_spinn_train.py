@@ -119,6 +119,11 @@ def test_bad_config():
         check_config({"train": {"lr": 5.0}})
     with pytest.raises(ValueError, match="scheduler"):
         check_config({"train": {"scheduler": "step"}})
+    for name in ("phase3_lr", "phase3_pinn_lr"):
+        with pytest.raises(ValueError, match=f"train.{name}"):
+            check_config({"train": {name: -1e-3}})
+    with pytest.raises(ValueError, match="model.pressure_harmonics"):
+        check_config({"model": {"pressure_harmonics": -1}})
 
 
 @pytest.mark.slow
