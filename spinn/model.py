@@ -30,9 +30,10 @@ The *tag* that conditions the sPINN is [R^E, y] (M + k values): `encode` returns
 decoder and AF read its first M entries.  The sPINN works in the non-dimensional variables of
 Supp. Disc. 7.4 (`spinn.physics.Scales`): r, z in units of a_bar, t = 2 pi t / T in
 [0, 2 pi], velocities in U, pressure (p - p_ref) / P.  Inside `fields` the inputs are mapped
-to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers ``out_shift``,
-``out_scale`` for p_0, u_z, u_r and G, set from the training data by `spinn.train`) so the network itself works with O(1) numbers; the tag is
-standardised by fixed buffers (``code_shift``, ``code_scale``: the training beats' tags at the
+to [-1, 1] and the raw outputs are multiplied by fixed output scales (buffers
+``out_shift``, ``out_scale`` for p_0, u_z, u_r and G, set from the training data by
+`spinn.train`) so the network itself works with O(1) numbers; the tag is standardised by
+fixed buffers (``code_shift``, ``code_scale``: the training beats' tags at the
 start of phase 2) before it enters the sPINN.  `fields` returns the non-dimensional p, u_z,
 u_r.
 """

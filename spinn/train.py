@@ -2,13 +2,13 @@
 
 * Phase 1: encoder + decoder + AF, loss 0.65 L_recon + 0.35 L_AF (eq. 41, means of squares
   of normalised signals).
-* Phase 2: sPINN (and its pressure head) with the encoder frozen, loss eq. 42
-  (`spinn.physics`) plus our term L_bp, the inlet pressure's mean square error at all L
-  sample times of every beat of the minibatch (one pressure-head pass per beat: cheap; the
-  paper's data points sample it sparsely); phase 3: the same with the encoder trained too.
-  At the start of phase 2 the pressure head is set to reproduce the AF network's BP
-  (`SPINN.pressure_from_af`) and stays fixed during phase 2, so the fields learn around the
-  BP that phase 1 learnt; phase 3 trains it with the rest.  The decoder and AF are not used after phase 1 (a copy of the
+* Phase 2: the sPINN's 6 x 100 network with the encoder and the pressure head fixed, loss
+  eq. 42 (`spinn.physics`) plus our term L_bp, the inlet pressure's mean square error at
+  all L sample times of every beat of the minibatch (one pressure-head pass per beat:
+  cheap; the paper's data points sample it sparsely); phase 3: the same with the encoder
+  and the pressure head trained too.  At the start of phase 2 the pressure head is set to
+  reproduce the AF network's BP (`SPINN.pressure_from_af`), so the fields learn around the
+  BP that phase 1 learnt.  The decoder and AF are not used after phase 1 (a copy of the
   model at the end of phase 1 is written to ``out_dir/phase1`` for the encoder + AF
   baseline).
 * NAdam (a fresh optimiser per phase), ``ReduceLROnPlateau`` on the epoch's mean loss or
@@ -121,7 +121,12 @@ def check_config(config: dict) -> dict:
     integer("physics", "wall_iterations", 1)
     integer("physics", "n_r", 2)
     integer("physics", "n_z", 2)
-    integer("model", "pressure_harmonics", 0)
+    for name in ("pressure_harmonics", "pressure_conditioning", "time_series",
+                 "time_features"):
+        integer("model", name, 0)
+    if cfg["model"]["time_series"] and cfg["model"]["time_features"]:
+        raise ValueError("model.time_series and model.time_features exclude each other; set "
+                         "one to 0")
     for name in ("lr", "phase1_lr", "phase3_lr", "phase3_pinn_lr"):
         low = 0 if name.startswith("phase3") else 1e-300     # phase3_*lr 0: the same as lr
         if not (isinstance(t[name], (int, float)) and low <= t[name] < 1):

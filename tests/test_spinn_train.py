@@ -124,6 +124,8 @@ def test_bad_config():
             check_config({"train": {name: -1e-3}})
     with pytest.raises(ValueError, match="model.pressure_harmonics"):
         check_config({"model": {"pressure_harmonics": -1}})
+    with pytest.raises(ValueError, match="exclude each other"):
+        check_config({"model": {"time_series": 4, "time_features": 8}})
 
 
 @pytest.mark.slow
