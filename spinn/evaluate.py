@@ -14,7 +14,7 @@ forward model's (`spinn.fields.reference_fields`) on a fixed (r, z, t) grid per 
 from ``model.json``), predicts the test split and the test-exclusive subjects with the sPINN
 (`spinn.train.predict`), the encoder + AF network of phase 1 and the scikit-learn baselines
 (`spinn.baselines`, fitted here on the training split), writes ``metrics.json`` and the
-Bland-Altman and error-histogram figures.
+Bland-Altman, error-histogram and velocity-profile figures.
 """
 from __future__ import annotations
 
@@ -234,18 +234,55 @@ def af_predict(model, data: SpinnData, split: BeatSplit) -> np.ndarray:
     return data.denormalise_bp(out)
 
 
-def _velocity(model, meta, split: BeatSplit, max_beats: int, z: np.ndarray) -> float | None:
+def _velocity(model, meta, split: BeatSplit, max_beats: int, z: np.ndarray):
+    """(u_z RMSE in cm/s or None, the first beat's predicted and reference u_z on the grid)."""
     from .fields import reference_fields
     from .train import predict
 
     if split.n == 0:
-        return None
+        return None, None
     sub = split.take(np.arange(min(split.n, max_beats)))
     at = {"r_over_a": np.asarray(VELOCITY_R_OVER_A), "z": z, "n_t": VELOCITY_N_T}
     pred = predict(model, meta, sub, fields_at=at)
     ref = reference_fields(sub.bp, sub.period, at["r_over_a"], at["z"], at["n_t"],
                            hemodynamics=sub.hemodynamics or None)
-    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"])
+    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"]), {"pred": pred["u_z"][0],
+                                                          "ref": ref["u_z"][0], "z": z}
+
+
+def velocity_profile_figure(profile: dict, path, title: str = "") -> Path:
+    """One beat's axial velocity, sPINN (dashed) against the forward model (solid): top row
+    u_z over r / a at four times, bottom row u_z(t) on the axis and at r / a = 0.6, one
+    column per axial position; ``profile``: ``pred``, ``ref`` (n_r, n_z, n_t) m/s, ``z`` (m)."""
+    plt = _plt()
+    pred, ref, z = (np.asarray(profile[k]) for k in ("pred", "ref", "z"))
+    x = np.asarray(VELOCITY_R_OVER_A)
+    n_t = ref.shape[2]
+    t = np.arange(n_t) / n_t
+    times = np.unique(np.linspace(0, n_t, 5)[:4].astype(int))
+    fig, axes = plt.subplots(2, z.size, figsize=(4.2 * z.size, 6.4), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k in range(z.size):
+        ax = axes[0, k]
+        for c, j in zip(colours, times):
+            ax.plot(x, 100 * ref[:, k, j], color=c, label=f"t = {t[j]:.2f} T")
+            ax.plot(x, 100 * pred[:, k, j], color=c, ls="--")
+        ax.set_title(f"z = {1e3 * z[k]:.2f} mm (solid: forward model, dashed: sPINN)",
+                     fontsize=8)
+        ax.set_xlabel("r / a")
+        ax.set_ylabel("u_z (cm/s)")
+        ax.legend(fontsize=7)
+        ax = axes[1, k]
+        for c, i in zip(colours, (0, int(np.argmin(np.abs(x - 0.6))))):
+            ax.plot(t, 100 * ref[i, k], color=c, label=f"r / a = {x[i]:.2f}")
+            ax.plot(t, 100 * pred[i, k], color=c, ls="--")
+        ax.set_xlabel("t / T")
+        ax.set_ylabel("u_z (cm/s)")
+        ax.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, Path(path))
 
 
 def _z_grid(meta: dict, model) -> np.ndarray:
@@ -319,13 +356,13 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
             for name, b in fitted.items():
                 preds[s][name] = b.predict(data, split)
     t1 = time.perf_counter()
-    vel = {}
+    vel, profiles = {}, {}
     if velocity_beats:
         z = _z_grid(meta, model)
         info["velocity_grid"] = {"r_over_a": list(VELOCITY_R_OVER_A), "z_m": z.tolist(),
                                  "n_t": VELOCITY_N_T, "max_beats": velocity_beats}
         for s, split in splits.items():
-            vel[s] = _velocity(model, meta, split, velocity_beats, z)
+            vel[s], profiles[s] = _velocity(model, meta, split, velocity_beats, z)
     info["seconds"]["velocity"] = time.perf_counter() - t1
     metrics: dict = {}
     for s, split in splits.items():
@@ -346,6 +383,10 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
                                                        "Bland-Altman"))
         figs["error_histogram"] = str(error_histogram_figure(
             groups, out_dir / "error_histogram.png", "SBP and DBP errors"))
+    if profiles.get("test") is not None:
+        figs["velocity_profiles"] = str(velocity_profile_figure(
+            profiles["test"], out_dir / "velocity_profiles.png",
+            "Axial velocity of the first test beat"))
     info["figures"] = figs
     info["seconds"]["total"] = time.perf_counter() - t0
     metrics["info"] = info

@@ -104,7 +104,7 @@ def test_train_and_evaluate_end_to_end(tmp_path, tiny, capsys):
     assert metrics["info"]["encoder_af_weights"].startswith("phase1")
     assert metrics["info"]["same_data"] is True
     for f in ("model.pt", "model.json", "losses.csv", "bland_altman.png",
-              "error_histogram.png"):
+              "error_histogram.png", "velocity_profiles.png"):
         assert (out / f).stat().st_size > 0
     with open(out / "losses.csv") as fh:
         rows = list(csv.DictReader(fh))
