@@ -272,8 +272,13 @@ class SPINN(nn.Module):
         lin_p[-1].bias.copy_(pinv @ ((bias - y0) / (y1 * s0) - m0 / s0))
 
     # -- sPINN component -----------------------------------------------------------------
-    def fields(self, r, z, t, code):
-        """Non-dimensional (r, z, t) (N,) each and tags (N, M+k) -> p, u_z, u_r (N,) each."""
+    def fields(self, r, z, t, code, beat=None):
+        """Non-dimensional (r, z, t) (N,) each and tags -> p, u_z, u_r (N,) each.
+
+        ``code``: the tag of every point (N, M+k), or with ``beat`` (N,) integer indices the
+        tags of the beats (B, M+k) and the beat of every point: the pressure head and the
+        tag's share of the first layer then run once per beat, not once per point (the same
+        function; training passes beats)."""
         xz = [2 * r - 1, 2 * z / self.z_length - 1]
         if self.time_series:
             x = torch.stack(xz, dim=1)
@@ -285,11 +290,17 @@ class SPINN(nn.Module):
             x = torch.stack([*xz, t / math.pi - 1], dim=1)
         code = (code - self.code_shift) / self.code_scale
         coef = self.pressure(code)
-        inputs = [x, code]
+        tag = [code]
         if self.conditioning:
             k, c = self.harmonics, self.conditioning
-            inputs.append(torch.cat([coef[:, :c + 1], coef[:, k + 1:k + 1 + c]], dim=1).detach())
-        o = self.pinn(torch.cat(inputs, dim=1))
+            tag.append(torch.cat([coef[:, :c + 1], coef[:, k + 1:k + 1 + c]], dim=1).detach())
+        first = self.pinn[0]
+        n_x = x.shape[1]
+        h_tag = torch.nn.functional.linear(torch.cat(tag, dim=1), first.weight[:, n_x:],
+                                           first.bias)
+        if beat is not None:
+            h_tag, coef = h_tag[beat], coef[beat]
+        o = self.pinn[1:](x @ first.weight[:, :n_x].T + h_tag)
         if self.time_series:
             basis = self._basis(t, self.time_series)
             o = (o.view(-1, 3, basis.shape[1]) * basis[:, None, :]).sum(dim=2)

@@ -223,8 +223,8 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     # wall points: elastic wall iteration, then no-slip / no-penetration
     bc = pts["bc"]
     bb = bc["beat"].to(dev)
-    tag_bc, a2_bc = tags[bb], a2[bb]
-    f_bc = lambda r, z, t: model.fields(r, z, t, tag_bc)               # noqa: E731
+    a2_bc = a2[bb]
+    f_bc = lambda r, z, t: model.fields(r, z, t, tags, bb)             # noqa: E731
     z_bc, t_bc = g(bc["z"]), g(bc["t"])
     r_wall, p_base = wall_position(f_bc, z_bc, t_bc, a2_bc, scales, ph["wall_iterations"])
     noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
@@ -233,22 +233,22 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     u = torch.rand(2, r_wall.numel(), generator=_GEN[0], dtype=torch.float64)
     u = g(u)
     r_st = 1 + u[0] * (r_wall - 1)
-    p_st, _, _ = model.fields(r_st, z_bc, t_bc, tag_bc)
+    p_st, _, _ = f_bc(r_st, z_bc, t_bc)
     l_stitch = torch.mean(((p_st - p_base) / s_p) ** 2)
     pde = pts["pde"]
     bp_ = torch.cat([pde["beat"].to(dev), bb])
     r_p = torch.cat([g(pde["r"]), 1 + u[1] * (r_wall - 1)])
     z_p = torch.cat([g(pde["z"]), z_bc])
     t_p = torch.cat([g(pde["t"]), t_bc])
-    tag_p = tags[bp_]
-    e = ns_residuals(lambda r, z, t: model.fields(r, z, t, tag_p), r_p, z_p, t_p, a2[bp_], re)
+    e = ns_residuals(lambda r, z, t: model.fields(r, z, t, tags, bp_), r_p, z_p, t_p,
+                     a2[bp_], re)
     l_pde = torch.mean(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
     # initial condition on the table nodes (t = 0)
     ic = pts["ic"]
     bi, ir, iz = (ic[k].to(dev) for k in ("beat", "ir", "iz"))
     gi = idx[bi]
     p, uz, _ = model.fields(g(grid.r)[ir], g(grid.z)[iz], torch.zeros_like(g(grid.r)[ir]),
-                           tags[bi])
+                           tags, bi)
     l_ic = torch.mean(((p - beats.ic_p[gi, iz]) / s_p) ** 2
                       + ((uz - beats.ic_uz[gi, ir, iz]) / s_u) ** 2)
     # inlet / outlet data (incl. systole / diastole points)
@@ -256,7 +256,7 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     bd, ir, side, it = (d[k].to(dev) for k in ("beat", "ir", "iside", "it"))
     gd = idx[bd]
     zz = side.to(dt) * grid.z_length
-    p, uz, _ = model.fields(g(grid.r)[ir], zz, g(grid.t)[it], tags[bd])
+    p, uz, _ = model.fields(g(grid.r)[ir], zz, g(grid.t)[it], tags, bd)
     l_data = torch.mean(((p - beats.data_p[gd, side, it]) / s_p) ** 2
                         + ((uz - beats.data_uz[gd, ir, side, it]) / s_u) ** 2)
     # the inlet pressure (the BP beat) at all L sample times of every batch beat
@@ -281,8 +281,8 @@ def ns_residual_metric(model, beats: _Beats, scales: Scales, grid: Grid, n_point
     r, z, t = (torch.rand(n_points, generator=g, dtype=torch.float64) * hi
                for hi in (1.0, grid.z_length, 2 * math.pi))
     with torch.no_grad():
-        tags = model.encode(beats.res, beats.aug)[beat]
-    e, m = ns_residuals(lambda r, z, t: model.fields(r, z, t, tags), r.to(dev, dt),
+        tags = model.encode(beats.res, beats.aug)
+    e, m = ns_residuals(lambda r, z, t: model.fields(r, z, t, tags, beat), r.to(dev, dt),
                         z.to(dev, dt), t.to(dev, dt), beats.alpha2[beat], scales.reynolds,
                         terms=True)
     res = float(sum(x.abs().mean() for x in e).detach())
@@ -493,6 +493,9 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     t_cfg = cfg["train"]
     fixed_weights = {n: float(t_cfg["weights"].get(n, 1.0)) for n in LOSS_TERMS[1:]}
     pde_weight = float(t_cfg["weights"].get("pde", 1.0))
+    # the adaptive weights replace the fixed ones of their terms only when adaptive is on
+    loss_weights = lambda: ({**fixed_weights, **weights.weights} if weights.enabled  # noqa: E731
+                            else fixed_weights)
     counts = {k: ph[k] for k in ("pde", "ic", "bc", "data")}
     epoch_global = len(history)
     log(f"sPINN training on {dev}: {data.train.n} train beats, U = {scales.velocity:.4g} m/s, "
@@ -539,7 +542,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
                 losses = _physics_losses(model, train_b, idx, pts, scales, grid, cfg,
                                          frozen_encoder=(phase == 2))
                 weights.update(losses, params)
-                lam = {**fixed_weights, **weights.weights}
+                lam = loss_weights()
                 total = pde_weight * losses["pde"] + sum(lam[n] * losses[n]
                                                          for n in LOSS_TERMS[1:])
                 losses["total"] = total
@@ -557,8 +560,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
         done += 1
         row.update({"phase": phase, "epoch": epoch_global, "phase_epoch": done, "lr": lr,
                     "seconds": time.perf_counter() - tic,
-                    **{f"w_{n}": {**fixed_weights, **weights.weights}[n]
-                       for n in LOSS_TERMS[1:]}})
+                    **{f"w_{n}": loss_weights()[n] for n in LOSS_TERMS[1:]}})
         if phase >= 2:
             row["ns_residual"], row["ns_relative"] = ns_residual_metric(
                 model, val_b if val_b.n else train_b, scales, grid, ph["eval_points"],
@@ -647,9 +649,10 @@ def predict(model: SPINN, meta: dict, split, fields_at: dict | None = None,
         for i in range(n):
             r = torch.as_tensor(res[i:i + 1], dtype=dt, device=dev)
             y = torch.as_tensor(split.aug[i:i + 1], dtype=dt, device=dev)
-            tag = model.encode(r, y).expand(per, -1)
+            tag = model.encode(r, y)
+            one = torch.zeros(per, dtype=torch.long, device=dev)
             f = lambda v: torch.as_tensor(v[i].ravel(), dtype=dt, device=dev)  # noqa: E731
-            p, uz, ur = model.fields(f(fr), f(fz), f(ft), tag)
+            p, uz, ur = model.fields(f(fr), f(fz), f(ft), tag, one)
             out["p"][i] = sc.p_si(p.double().cpu().numpy()).reshape(shape[1:])
             out["u_z"][i] = (uz.double().cpu().numpy() * sc.velocity).reshape(shape[1:])
             out["u_r"][i] = (ur.double().cpu().numpy() * sc.velocity).reshape(shape[1:])

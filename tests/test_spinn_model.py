@@ -116,6 +116,30 @@ def test_time_series_fields_are_periodic_and_match_finite_differences():
     assert torch.allclose(du, fd.detach(), rtol=1e-6, atol=1e-9)
 
 
+@pytest.mark.parametrize("options", [{}, {"time_series": 4, "pressure_conditioning": 3},
+                                     {"time_features": 3}])
+def test_fields_per_beat_equal_fields_per_point(options):
+    """Tags given per beat with point -> beat indices (the training path: the pressure head
+    and the tag's share of the first layer once per beat) give the fields, their derivatives
+    in r and t, and the parameter gradients of the per-point path."""
+    torch.manual_seed(1)
+    m = SPINN(32, n_aug=2, **options).double()
+    code = m.encode(torch.randn(3, 32, dtype=torch.float64), torch.randn(3, 2, dtype=torch.float64))
+    beat = torch.tensor([2, 0, 0, 1, 2, 2, 1])
+    r, z, t = (torch.rand(7, dtype=torch.float64, requires_grad=True) for _ in range(3))
+    outs = []
+    for args in ((code[beat],), (code, beat)):
+        m.zero_grad()
+        p, uz, ur = m.fields(r, z, t, *args)
+        d = torch.autograd.grad((p + uz + ur).sum(), (r, t), create_graph=True)
+        (p.sum() + uz.square().sum() + ur.sum() + d[0].square().sum()).backward(retain_graph=True)
+        outs.append([p, uz, ur, *d] + [q.grad.clone() for q in m.parameters()
+                                       if q.grad is not None])
+    assert len(outs[0]) == len(outs[1]) > 10
+    for a, b in zip(*outs):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+
+
 def test_bad_input():
     with pytest.raises(ValueError, match="n_samples"):
         SPINN(4, 2)

@@ -112,6 +112,23 @@ def test_resume_is_exact(data, tmp_path, stop_at):
         train({**cfg, "seed": 2}, data, tmp_path / "cut", log=_quiet)
 
 
+def test_fixed_weights_apply_when_adaptive_is_off(data, tmp_path):
+    """With adaptive = false every configured weight weighs its term (the adaptive weights'
+    initial values must not override ic / bc / data / stitch): the logged total equals the
+    weighted sum of the logged terms."""
+    w = {"pde": 0.5, "ic": 3.0, "bc": 0.25, "data": 2.0, "stitch": 0.5, "bp": 7.0}
+    cfg = {**TINY, "train": {**TINY["train"], "phase1_epochs": 1, "phase2_epochs": 1,
+                             "phase3_epochs": 1, "adaptive": False, "weights": w}}
+    train(cfg, data, tmp_path / "run", log=_quiet)
+    rows = [r for r in _rows(tmp_path / "run" / "losses.csv") if r["pde"]]
+    assert len(rows) == 2
+    for r in rows:
+        assert {n: float(r[f"w_{n}"]) for n in w if n != "pde"} == {n: v for n, v in w.items()
+                                                                   if n != "pde"}
+        total = sum(v * float(r[n]) for n, v in w.items())
+        assert float(r["total"]) == pytest.approx(total, rel=1e-5)
+
+
 def test_bad_config():
     with pytest.raises(ValueError, match="unknown option"):
         check_config({"train": {"epochs": 3}})
