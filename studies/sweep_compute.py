@@ -187,8 +187,15 @@ def morph_sweep(points, store) -> None:
     the curve of 0.2-0.6 % of X, larger than the artery's effect between two radii).  Points
     go in order of their distance from that mesh's; where a morph is too large for the mesh
     (`phantoms.morph.MorphError`), that point is meshed and the points beyond it morph from
-    there: ``mesh_segment`` in the result counts these new meshes (a curve may step between
-    segments; `studies.report.smoothness` shows it)."""
+    there: ``mesh_segment`` in the result counts these new meshes.
+
+    Overlap continuation: the new mesh is also morphed back to the chain's previous point
+    and solved there; the difference between the two meshes' impedances at that shared
+    point (the remeshing jump, ``segment_offset_R_ohm`` / ``_X_ohm``) is added to every
+    point of the new segment, so each step of the curve is a difference on one mesh and the
+    curve keeps the base mesh's level (``R_raw_ohm`` / ``X_raw_ohm``: the new mesh's own
+    values).  Where the new mesh cannot reach that point either, the offset is 0 and
+    ``overlap`` is false: the curve may step there (`studies.report.smoothness` shows it)."""
     from phantoms.morph import MorphError, morph_phantom
     c0 = time.process_time()
     anatomy, resolution = _nominal(points)
@@ -212,17 +219,31 @@ def morph_sweep(points, store) -> None:
     for side in sides:
         phantom, cs = base_phantom, base_cs
         first, previous = base_first, base_previous
+        offset, overlap, last = 0j, None, None   # last: (index, reported impedance)
         for i in side:
             c1 = time.process_time()
             try:
                 morphed = morph_phantom(phantom, anatomies[i])
             except MorphError:
                 # the change is too large for this mesh: mesh this point and morph the
-                # points beyond it from there (a new topology: the curve may step here)
+                # points beyond it from there (a new topology), continued at the overlap
                 phantom = build_phantom(anatomies[i], montage, resolution)
                 cs = ConfigurationSystem(phantom, config, order)
                 morphed, first, previous = morph_phantom(phantom, anatomies[i]), None, []
                 segment += 1
+                overlap = False
+                if last is not None:
+                    try:
+                        back = morph_phantom(phantom, anatomies[last[0]])
+                    except MorphError:
+                        back = None
+                    if back is not None:
+                        cb = ConfigurationSystem(back, config, order) if bool(
+                            back.info["morph"]["moved"]) else cs
+                        xb, solver, _ = _solve(cb, coeff)
+                        first = solver if solver.method == "amg" else None
+                        previous = [xb]
+                        offset, overlap = last[1] - cs.impedance(xb), True
             moved = bool(morphed.info["morph"]["moved"])
             cp = ConfigurationSystem(morphed, config, order) if moved else cs
             x, solver, n_it = _solve(cp, coeff, first, previous)
@@ -231,12 +252,17 @@ def morph_sweep(points, store) -> None:
                 if phantom is base_phantom:
                     base_first = solver
             previous.append(x)
-            store.put(points[i], _result(cs.impedance(x), cs,
+            raw = cs.impedance(x)
+            last = (i, raw + offset)
+            extra = {} if overlap is None else {
+                "R_raw_ohm": raw.real, "X_raw_ohm": raw.imag, "overlap": overlap,
+                "segment_offset_R_ohm": offset.real, "segment_offset_X_ohm": offset.imag}
+            store.put(points[i], _result(raw + offset, cs,
                                          time.process_time() - c1 + shared, iterations=n_it,
                                          min_quality=morphed.info["min_quality"],
                                          morphed=moved, mesh_segment=segment,
                                          max_displacement_mm=morphed.info["morph"].get(
-                                             "max_displacement_mm", 0.0)))
+                                             "max_displacement_mm", 0.0), **extra))
 
 
 def shift_sweep(points, store) -> None:

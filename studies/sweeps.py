@@ -344,8 +344,10 @@ def preset_digest(phantom: str) -> str:
 #: version 1): bumped when the computation changes its results, so a store never serves
 #: points of the old method.  2: radius and depth morph from the middle of the range;
 #: 3: a sliver already in the mesh no longer refuses a morph (`phantoms.morph`);
-#: electrode shift 2: one mesh carries every position (`phantoms.montage.shifted`).
-METHOD_VERSION = {"artery-radius": 3, "artery-depth": 3, "electrode-shift": 2}
+#: 4: a new mesh segment is continued from the previous one at their shared point
+#: (`studies.sweep_compute.morph_sweep`); electrode shift 2: one mesh carries every position
+#: (`phantoms.montage.shifted`).
+METHOD_VERSION = {"artery-radius": 4, "artery-depth": 4, "electrode-shift": 2}
 
 
 def _points(study: Study, phantom: str, anatomy) -> list[dict]:

@@ -107,7 +107,7 @@ def test_plan_groups_points_by_mesh():
     assert set(nominal) == {"phantom", "sweep", "value", "nominal", "montage", "config",
                             "frequency", "resolution", "order", "preset_sha256"}
     radius = plan(study_for_sweep("artery-radius", phantoms=["female-26-bmi22"], quick=True))
-    assert {p["method_version"] for p in radius[0].points} == {3}   # middle, slivers kept
+    assert {p["method_version"] for p in radius[0].points} == {4}   # middle, slivers kept, overlap
     # the shift sweep's one mesh carries every position: all of them are in every point
     shift = plan(study_for_sweep("electrode-shift", phantoms=["female-26-bmi22"], quick=True))
     assert len(shift) == 1 and len(shift[0].points) == 4
@@ -254,6 +254,53 @@ def test_radius_sweep_smooth_with_morphing_and_remeshing_compared(tiny, tmp_path
         if name == "morph":
             assert ratio < 0.1
             assert np.all(np.diff(r) < 0)
+
+
+def test_a_remeshed_depth_chain_is_continued_at_the_shared_point(tiny, tmp_path, monkeypatch):
+    """Where a morph chain must remesh (forced here), the new mesh is solved also at the
+    chain's previous point and the difference there is added to the new segment: each step
+    of the curve is a difference on one mesh.  Reference: fresh phantoms solved directly."""
+    import phantoms.morph as morph
+    from studies.phantom_impedance import phantom_impedances
+    from studies.runner import PointStore, point_key
+    from studies.sweep_compute import build_phantom, compute_task
+    preset, phantom = tiny
+    st = Study("tiny-depth", "artery-depth", (preset,), (0.0, 0.25 * MM, 0.5 * MM),
+               resolution=RESOLUTION)
+    check_study(st)
+    (task,) = plan(st)
+    by_value = {p["value"]: p for p in task.points if not p["nominal"]}
+    anat = {v: sweeps.point_anatomy(p, phantom.anatomy) for v, p in by_value.items()}
+    deep = lambda a: a.artery(sweeps.ARTERY).depth                       # noqa: E731
+    real = morph.morph_phantom
+
+    def refuse_the_deepest_from_another_mesh(ph, anatomy):
+        if deep(anatomy) == deep(anat[0.5 * MM]) != deep(ph.anatomy):
+            raise morph.MorphError("forced: too large for this mesh")
+        return real(ph, anatomy)
+
+    monkeypatch.setattr(morph, "morph_phantom", refuse_the_deepest_from_another_mesh)
+    compute_task(task, str(tmp_path))
+    store = PointStore(tmp_path)
+    res = {v: store.get(point_key(p))["result"] for v, p in by_value.items()}
+    z_of = lambda ph: phantom_impedances(ph, 50e3, ["a"], order=1)["a"]     # noqa: E731
+    montage = sweeps.point_montage(by_value[0.0], anat[0.0])
+    resolution = sweeps.mesh_resolution(RESOLUTION)
+    mid = build_phantom(anat[0.25 * MM], montage, resolution)            # the base mesh
+    new = build_phantom(anat[0.5 * MM], montage, resolution)             # the forced remesh
+    z_mid, z_new = z_of(mid), z_of(new)
+    z_new_at_mid = z_of(real(new, anat[0.25 * MM]))
+    expected = z_mid + (z_new - z_new_at_mid)
+    r = res[0.5 * MM]
+    assert r["mesh_segment"] == 1 and r["overlap"] is True
+    assert abs(complex(r["R_ohm"], r["X_ohm"]) - expected) < 1e-6 * abs(expected)
+    assert abs(complex(r["R_raw_ohm"], r["X_raw_ohm"]) - z_new) < 1e-6 * abs(z_new)
+    assert complex(r["segment_offset_R_ohm"], r["segment_offset_X_ohm"]) == pytest.approx(
+        z_mid - z_new_at_mid, abs=1e-6 * abs(z_mid))
+    assert abs(z_mid - z_new_at_mid) > 1e-5 * abs(z_mid)       # the meshes differ there
+    # the base mesh's chain is untouched: no continuation fields, its own values
+    assert "overlap" not in res[0.25 * MM] and res[0.25 * MM]["mesh_segment"] == 0
+    assert abs(complex(res[0.25 * MM]["R_ohm"], res[0.25 * MM]["X_ohm"]) - z_mid) < 1e-6 * abs(z_mid)
 
 
 def test_shift_task_one_mesh_matches_a_fresh_mesh_per_position(tiny, tmp_path):
