@@ -64,7 +64,8 @@ DEFAULTS: dict = {
               "kernel": 5, "width": 128, "af_width": 128, "time_features": 0,
               "pressure_harmonics": 0, "pressure_conditioning": 0,
               "time_series": 0},
-    "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5, "n_r": 16,
+    "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5,
+                "axial_wall": "moving", "n_r": 16,
                 "n_z": 9, "pde": 512, "ic": 128, "bc": 128, "data": 256,
                 "eval_points": 2048},
     "train": {"phase1_epochs": 10, "phase2_epochs": 5, "phase3_epochs": 5,
@@ -81,6 +82,12 @@ PHASES = (1, 2, 3)
 
 
 # -- configuration ------------------------------------------------------------------------
+
+#: no-slip wall conditions: "moving" (u_z on the wall = the forward model's axial wall
+#: velocity: its wall is untethered and slides with the shear, Supp. Disc. 4 eq. 9d, ~4 cm/s
+#: RMS) or "fixed" (u_z = 0, eq. 40d as printed, which contradicts the reference fields)
+AXIAL_WALL = ("moving", "fixed")
+
 
 def check_config(config: dict) -> dict:
     """``config`` over `DEFAULTS` (sections model, physics, train; ``data`` is passed through
@@ -140,6 +147,9 @@ def check_config(config: dict) -> dict:
                          "'cosine'")
     if cfg["dtype"] not in ("float32", "float64"):
         raise ValueError(f"dtype = {cfg['dtype']!r} is not one of 'float32', 'float64'")
+    if ph["axial_wall"] not in AXIAL_WALL:
+        raise ValueError(f"physics.axial_wall = {ph['axial_wall']!r} is not one of "
+                         f"{', '.join(map(repr, AXIAL_WALL))}")
     v = ph["velocity"]
     if not (v == "auto" or (isinstance(v, (int, float)) and v > 0)):
         raise ValueError(f"physics.velocity = {v!r}; allowed: 'auto' or a speed > 0 m/s")
@@ -162,7 +172,8 @@ class _Beats:
     """One split on the device: normalised inputs, BP, alpha^2, systole/diastole indices and
     (for the physics phases) non-dimensional reference tables."""
 
-    def __init__(self, split, data, scales: Scales, grid: Grid, dtype, device, tables: bool):
+    def __init__(self, split, data, scales: Scales, grid: Grid, dtype, device, tables: bool,
+                 wall_velocity: bool = False):
         f = lambda x: torch.as_tensor(np.asarray(x), dtype=dtype, device=device)  # noqa: E731
         self.n = split.n
         self.res = f(data.normalise_resistance(split.resistance))
@@ -185,6 +196,30 @@ class _Beats:
                                   1, hemodynamics=hemo, a_bar=a)
             self.ic_p = f(scales.p_nd(ic["p"][..., 0]))                   # (n, nz)
             self.ic_uz = f(ic["u_z"][..., 0] / scales.velocity)           # (n, nr, nz)
+            if wall_velocity:       # u_z at each beat's own mean radius: the wall's velocity
+                wall = reference_fields(split.bp, split.period, [1.0], zd, L,
+                                        hemodynamics=hemo)
+                self.wall_uz = f(wall["u_z"][:, 0] / scales.velocity)     # (n, 2, L)
+
+
+def wall_axial_velocity(table, beat, z, t, z_length: float):
+    """The forward model's axial wall velocity at non-dimensional (z, t) (N,) of beats
+    ``beat`` (N,) from ``table`` (n, 2, L): the velocity at the inlet and the outlet at L
+    uniform times.  Trigonometric interpolation in t (exact for the forward model's L / 2
+    harmonics), linear in z (the domain, a few mm, is a small fraction of the pulse
+    wavelengths, metres to decimetres)."""
+    n_t = table.shape[-1]
+    c = torch.fft.rfft(table[beat], dim=-1) / n_t                  # (N, 2, n_t // 2 + 1)
+    k = torch.arange(c.shape[-1], dtype=t.dtype, device=t.device)
+    w = torch.full_like(k, 2.0)
+    w[0] = 1.0
+    if n_t % 2 == 0:
+        w[-1] = 1.0
+    kt = t.detach()[:, None] * k[None, :]
+    y = (c.real * (w * torch.cos(kt))[:, None, :] - c.imag * (w * torch.sin(kt))[:, None, :]
+         ).sum(dim=-1)                                             # (N, 2)
+    wz = (z.detach() / z_length).clamp(0.0, 1.0)
+    return y[:, 0] * (1 - wz) + y[:, 1] * wz
 
 
 def _velocity_scale(split, grid: Grid, a_bar: float) -> float:
@@ -228,6 +263,9 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     z_bc, t_bc = g(bc["z"]), g(bc["t"])
     r_wall, p_base = wall_position(f_bc, z_bc, t_bc, a2_bc, scales, ph["wall_iterations"])
     noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
+    if ph["axial_wall"] == "moving":
+        noslip = noslip - wall_axial_velocity(beats.wall_uz, idx[bb], z_bc, t_bc,
+                                              grid.z_length)
     l_bc = torch.mean((noslip / s_u) ** 2 + (nopen / s_r) ** 2)
     # step 8: stitch points and extra PDE points between r = 1 and the wall
     u = torch.rand(2, r_wall.numel(), generator=_GEN[0], dtype=torch.float64)
@@ -428,7 +466,8 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     grid = grid0
     need_tables = cfg["train"]["phase2_epochs"] + cfg["train"]["phase3_epochs"] > 0
     t0 = time.perf_counter()
-    train_b = _Beats(data.train, data, scales, grid, dtype, dev, need_tables)
+    train_b = _Beats(data.train, data, scales, grid, dtype, dev, need_tables,
+                     wall_velocity=cfg["physics"]["axial_wall"] == "moving")
     val_b = _Beats(data.val, data, scales, grid, dtype, dev, False)
     t_tables = time.perf_counter() - t0
 
