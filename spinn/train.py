@@ -65,7 +65,7 @@ DEFAULTS: dict = {
               "pressure_harmonics": 0, "pressure_conditioning": 0,
               "time_series": 0},
     "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5,
-                "axial_wall": "moving", "n_r": 16,
+                "wall": "forward", "n_r": 16,
                 "n_z": 9, "pde": 512, "ic": 128, "bc": 128, "data": 256,
                 "eval_points": 2048},
     "train": {"phase1_epochs": 10, "phase2_epochs": 5, "phase3_epochs": 5,
@@ -83,10 +83,13 @@ PHASES = (1, 2, 3)
 
 # -- configuration ------------------------------------------------------------------------
 
-#: no-slip wall conditions: "moving" (u_z on the wall = the forward model's axial wall
-#: velocity: its wall is untethered and slides with the shear, Supp. Disc. 4 eq. 9d, ~4 cm/s
-#: RMS) or "fixed" (u_z = 0, eq. 40d as printed, which contradicts the reference fields)
-AXIAL_WALL = ("moving", "fixed")
+#: wall conditions at the wall points (radius from eq. 44's iteration either way):
+#: "forward": the fluid moves with the forward model's wall, u_z = its axial and u_r its
+#: radial wall velocity (the untethered elastic shell of Supp. Disc. 4: the wall slides
+#: axially, ~4 cm/s RMS, and moves radially ~1.2x more than eq. 44's tethered thin-wall law);
+#: "paper": eq. 40d-e as printed (u_z = 0, u_r = d eta / dt from eq. 44), which the
+#: reference fields themselves violate by those amounts.
+WALL_CONDITIONS = ("forward", "paper")
 
 
 def check_config(config: dict) -> dict:
@@ -147,9 +150,9 @@ def check_config(config: dict) -> dict:
                          "'cosine'")
     if cfg["dtype"] not in ("float32", "float64"):
         raise ValueError(f"dtype = {cfg['dtype']!r} is not one of 'float32', 'float64'")
-    if ph["axial_wall"] not in AXIAL_WALL:
-        raise ValueError(f"physics.axial_wall = {ph['axial_wall']!r} is not one of "
-                         f"{', '.join(map(repr, AXIAL_WALL))}")
+    if ph["wall"] not in WALL_CONDITIONS:
+        raise ValueError(f"physics.wall = {ph['wall']!r} is not one of "
+                         f"{', '.join(map(repr, WALL_CONDITIONS))}")
     v = ph["velocity"]
     if not (v == "auto" or (isinstance(v, (int, float)) and v > 0)):
         raise ValueError(f"physics.velocity = {v!r}; allowed: 'auto' or a speed > 0 m/s")
@@ -196,16 +199,17 @@ class _Beats:
                                   1, hemodynamics=hemo, a_bar=a)
             self.ic_p = f(scales.p_nd(ic["p"][..., 0]))                   # (n, nz)
             self.ic_uz = f(ic["u_z"][..., 0] / scales.velocity)           # (n, nr, nz)
-            if wall_velocity:       # u_z at each beat's own mean radius: the wall's velocity
+            if wall_velocity:       # the fluid on each beat's mean radius: the wall's velocity
                 wall = reference_fields(split.bp, split.period, [1.0], zd, L,
                                         hemodynamics=hemo)
                 self.wall_uz = f(wall["u_z"][:, 0] / scales.velocity)     # (n, 2, L)
+                self.wall_ur = f(wall["u_r"][:, 0] / scales.velocity)
 
 
-def wall_axial_velocity(table, beat, z, t, z_length: float):
-    """The forward model's axial wall velocity at non-dimensional (z, t) (N,) of beats
-    ``beat`` (N,) from ``table`` (n, 2, L): the velocity at the inlet and the outlet at L
-    uniform times.  Trigonometric interpolation in t (exact for the forward model's L / 2
+def wall_velocity(table, beat, z, t, z_length: float):
+    """A component of the forward model's wall velocity at non-dimensional (z, t) (N,) of
+    beats ``beat`` (N,) from ``table`` (n, 2, L): its values at the inlet and the outlet at
+    L uniform times.  Trigonometric interpolation in t (exact for the forward model's L / 2
     harmonics), linear in z (the domain, a few mm, is a small fraction of the pulse
     wavelengths, metres to decimetres)."""
     n_t = table.shape[-1]
@@ -262,10 +266,12 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     f_bc = lambda r, z, t: model.fields(r, z, t, tags, bb)             # noqa: E731
     z_bc, t_bc = g(bc["z"]), g(bc["t"])
     r_wall, p_base = wall_position(f_bc, z_bc, t_bc, a2_bc, scales, ph["wall_iterations"])
-    noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
-    if ph["axial_wall"] == "moving":
-        noslip = noslip - wall_axial_velocity(beats.wall_uz, idx[bb], z_bc, t_bc,
-                                              grid.z_length)
+    if ph["wall"] == "forward":
+        _, uz_w, ur_w = f_bc(r_wall, z_bc, t_bc)
+        noslip = uz_w - wall_velocity(beats.wall_uz, idx[bb], z_bc, t_bc, grid.z_length)
+        nopen = ur_w - wall_velocity(beats.wall_ur, idx[bb], z_bc, t_bc, grid.z_length)
+    else:
+        noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
     l_bc = torch.mean((noslip / s_u) ** 2 + (nopen / s_r) ** 2)
     # step 8: stitch points and extra PDE points between r = 1 and the wall
     u = torch.rand(2, r_wall.numel(), generator=_GEN[0], dtype=torch.float64)
@@ -467,7 +473,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     need_tables = cfg["train"]["phase2_epochs"] + cfg["train"]["phase3_epochs"] > 0
     t0 = time.perf_counter()
     train_b = _Beats(data.train, data, scales, grid, dtype, dev, need_tables,
-                     wall_velocity=cfg["physics"]["axial_wall"] == "moving")
+                     wall_velocity=cfg["physics"]["wall"] == "forward")
     val_b = _Beats(data.val, data, scales, grid, dtype, dev, False)
     t_tables = time.perf_counter() - t0
 

@@ -143,27 +143,28 @@ def test_reference_fields_agree_with_the_forward_model(location):
     assert np.allclose(ref["mean_radius"], res.mean_radius, rtol=1e-14)
 
 
-def test_wall_axial_velocity_interpolates_the_forward_models_wall():
-    """spinn.train's moving-wall target: the forward model's u_z on each beat's mean radius
-    (the untethered wall slides axially: not zero) tabulated at the inlet and the outlet,
-    interpolated to (z, t) anywhere in the domain; reference: the forward model evaluated
-    there directly on an 8x finer time grid."""
-    from spinn.train import wall_axial_velocity
+def test_wall_velocity_interpolates_the_forward_models_wall():
+    """spinn.train's wall = "forward" targets: the forward model's u_z and u_r on each beat's
+    mean radius (the untethered wall slides axially: u_z is not zero there) tabulated at the
+    inlet and the outlet, interpolated to (z, t) anywhere in the domain; reference: the
+    forward model evaluated there directly on an 8x finer time grid."""
+    from spinn.train import wall_velocity
     bp, period = _beats()
     n, n_t = bp.shape
     a_bar, zl = 1.22e-3, 3.57
-    table = reference_fields(bp, period, [1.0], [0.0, zl * a_bar], n_t)["u_z"][:, 0]
+    tables = reference_fields(bp, period, [1.0], [0.0, zl * a_bar], n_t)
     z_nd = np.array([0.0, zl / 3, 0.8 * zl])
-    fine = reference_fields(bp, period, [1.0, 0.0], z_nd * a_bar, 8 * n_t)["u_z"]
-    axis, wall = np.abs(fine[:, 1]).max(), fine[:, 0]
-    assert np.abs(wall).max() > 0.05 * axis            # the wall moves: 40d's u_z = 0 fails
+    fine = reference_fields(bp, period, [1.0, 0.0], z_nd * a_bar, 8 * n_t)
+    assert np.abs(fine["u_z"][:, 0]).max() > 0.05 * np.abs(fine["u_z"][:, 1]).max()  # not 0
     beat, iz, it = np.meshgrid(np.arange(n), np.arange(3), np.arange(8 * n_t), indexing="ij")
-    got = wall_axial_velocity(torch.as_tensor(table), torch.as_tensor(beat.ravel()),
-                              torch.as_tensor(z_nd[iz.ravel()]),
-                              torch.as_tensor(2 * np.pi * it.ravel() / (8 * n_t)), zl)
-    err = np.abs(got.numpy() - wall[beat.ravel(), iz.ravel(), it.ravel()])
-    print(f"max error {err.max() / np.abs(wall).max():.2e} of the wall velocity")
-    assert err.max() < 1e-3 * np.abs(wall).max()
+    for name in ("u_z", "u_r"):
+        wall = fine[name][:, 0]
+        got = wall_velocity(torch.as_tensor(tables[name][:, 0]), torch.as_tensor(beat.ravel()),
+                            torch.as_tensor(z_nd[iz.ravel()]),
+                            torch.as_tensor(2 * np.pi * it.ravel() / (8 * n_t)), zl)
+        err = np.abs(got.numpy() - wall[beat.ravel(), iz.ravel(), it.ravel()])
+        print(f"{name}: max error {err.max() / np.abs(wall).max():.2e} of the wall velocity")
+        assert err.max() < 1e-3 * np.abs(wall).max()
 
 
 def test_reference_fields_bad_input():

@@ -16,11 +16,11 @@ from spinn.train import check_config, load_model, predict, train  # noqa: E402
 TINY = {"seed": 1,
         "model": {"encoding": 6, "hidden": 24, "layers": 3, "channels": [4, 8, 8],
                   "width": 24, "af_width": 24, "time_features": 4},
-        "physics": {"pde": 64, "ic": 32, "bc": 16, "data": 64, "eval_points": 256,
+        "physics": {"pde": 64, "ic": 32, "bc": 64, "data": 64, "eval_points": 256,
                     "n_r": 8, "n_z": 5},
         "train": {"phase1_epochs": 6, "phase2_epochs": 6, "phase3_epochs": 4,
                   "batch_beats": 6, "lr": 3e-3, "phase1_lr": 3e-3, "adaptive_every": 5,
-                  "threads": 1}}
+                  "weights": {"bp": 30.0}, "threads": 1}}
 
 
 def _rows(path):
@@ -117,8 +117,9 @@ def test_fixed_weights_apply_when_adaptive_is_off(data, tmp_path):
     initial values must not override ic / bc / data / stitch): the logged total equals the
     weighted sum of the logged terms."""
     w = {"pde": 0.5, "ic": 3.0, "bc": 0.25, "data": 2.0, "stitch": 0.5, "bp": 7.0}
-    cfg = {**TINY, "train": {**TINY["train"], "phase1_epochs": 1, "phase2_epochs": 1,
-                             "phase3_epochs": 1, "adaptive": False, "weights": w}}
+    cfg = {**TINY, "physics": {**TINY["physics"], "wall": "paper"},   # eq. 40d-e path too
+           "train": {**TINY["train"], "phase1_epochs": 1, "phase2_epochs": 1,
+                     "phase3_epochs": 1, "adaptive": False, "weights": w}}
     train(cfg, data, tmp_path / "run", log=_quiet)
     rows = [r for r in _rows(tmp_path / "run" / "losses.csv") if r["pde"]]
     assert len(rows) == 2
@@ -143,6 +144,8 @@ def test_bad_config():
         check_config({"model": {"pressure_harmonics": -1}})
     with pytest.raises(ValueError, match="exclude each other"):
         check_config({"model": {"time_series": 4, "time_features": 8}})
+    with pytest.raises(ValueError, match="physics.wall = 'tethered' is not one of"):
+        check_config({"physics": {"wall": "tethered"}})
 
 
 @pytest.mark.slow
