@@ -65,7 +65,7 @@ DEFAULTS: dict = {
               "pressure_harmonics": 0, "pressure_conditioning": 0,
               "time_series": 0},
     "physics": {"velocity": "auto", "z_fraction": 0.1, "wall_iterations": 5,
-                "wall": "forward", "n_r": 16,
+                "wall": "sliding", "n_r": 16,
                 "n_z": 9, "pde": 512, "ic": 128, "bc": 128, "data": 256,
                 "eval_points": 2048},
     "train": {"phase1_epochs": 10, "phase2_epochs": 5, "phase3_epochs": 5,
@@ -83,13 +83,13 @@ PHASES = (1, 2, 3)
 
 # -- configuration ------------------------------------------------------------------------
 
-#: wall conditions at the wall points (radius from eq. 44's iteration either way):
-#: "forward": the fluid moves with the forward model's wall, u_z = its axial and u_r its
-#: radial wall velocity (the untethered elastic shell of Supp. Disc. 4: the wall slides
-#: axially, ~4 cm/s RMS, and moves radially ~1.2x more than eq. 44's tethered thin-wall law);
+#: wall conditions at the wall points (radius from eq. 44's iteration in every case):
 #: "paper": eq. 40d-e as printed (u_z = 0, u_r = d eta / dt from eq. 44), which the
-#: reference fields themselves violate by those amounts.
-WALL_CONDITIONS = ("forward", "paper")
+#: reference fields violate: the forward model's wall is an untethered elastic shell (Supp.
+#: Disc. 4) that slides axially (u_z ~4 cm/s RMS there) and moves radially ~1.23x more
+#: than eq. 44's thin-wall law; "sliding": u_z = the forward model's axial wall velocity,
+#: u_r as the paper; "forward": u_z and u_r = the forward model's wall velocities.
+WALL_CONDITIONS = ("paper", "sliding", "forward")
 
 
 def check_config(config: dict) -> dict:
@@ -266,12 +266,12 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     f_bc = lambda r, z, t: model.fields(r, z, t, tags, bb)             # noqa: E731
     z_bc, t_bc = g(bc["z"]), g(bc["t"])
     r_wall, p_base = wall_position(f_bc, z_bc, t_bc, a2_bc, scales, ph["wall_iterations"])
-    if ph["wall"] == "forward":
-        _, uz_w, ur_w = f_bc(r_wall, z_bc, t_bc)
-        noslip = uz_w - wall_velocity(beats.wall_uz, idx[bb], z_bc, t_bc, grid.z_length)
+    noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
+    if ph["wall"] != "paper":                  # the wall's axial velocity, not 0 (eq. 40d)
+        noslip = noslip - wall_velocity(beats.wall_uz, idx[bb], z_bc, t_bc, grid.z_length)
+    if ph["wall"] == "forward":                # the forward model's radial wall velocity
+        _, _, ur_w = f_bc(r_wall, z_bc, t_bc)
         nopen = ur_w - wall_velocity(beats.wall_ur, idx[bb], z_bc, t_bc, grid.z_length)
-    else:
-        noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
     l_bc = torch.mean((noslip / s_u) ** 2 + (nopen / s_r) ** 2)
     # step 8: stitch points and extra PDE points between r = 1 and the wall
     u = torch.rand(2, r_wall.numel(), generator=_GEN[0], dtype=torch.float64)
@@ -473,7 +473,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     need_tables = cfg["train"]["phase2_epochs"] + cfg["train"]["phase3_epochs"] > 0
     t0 = time.perf_counter()
     train_b = _Beats(data.train, data, scales, grid, dtype, dev, need_tables,
-                     wall_velocity=cfg["physics"]["wall"] == "forward")
+                     wall_velocity=cfg["physics"]["wall"] != "paper")
     val_b = _Beats(data.val, data, scales, grid, dtype, dev, False)
     t_tables = time.perf_counter() - t0
 
