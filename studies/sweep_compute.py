@@ -187,7 +187,8 @@ def morph_sweep(points, store) -> None:
     the curve of 0.2-0.6 % of X, larger than the artery's effect between two radii).  Points
     go in order of their distance from that mesh's; where a morph is too large for the mesh
     (`phantoms.morph.MorphError`), that point is meshed and the points beyond it morph from
-    there: ``mesh_segment`` in the result counts these new meshes.
+    there: ``mesh_segment`` in the result counts the new meshes between the base mesh and
+    that point along its chain (0: the base mesh).
 
     Overlap continuation: the new mesh is also morphed back to the chain's previous point
     and solved there; the difference between the two meshes' impedances at that shared
@@ -215,8 +216,8 @@ def morph_sweep(points, store) -> None:
     sides = [sorted((i for i in range(len(points)) if tops[i] >= tops[base]), key=key),
              sorted((i for i in range(len(points)) if tops[i] < tops[base]), key=key)]
     base_first, base_previous = None, []
-    segment = 0
     for side in sides:
+        segment = 0
         phantom, cs = base_phantom, base_cs
         first, previous = base_first, base_previous
         offset, overlap, last = 0j, None, None   # last: (index, reported impedance)

@@ -300,6 +300,8 @@ def test_a_remeshed_depth_chain_is_continued_at_the_shared_point(tiny, tmp_path,
     assert abs(z_mid - z_new_at_mid) > 1e-5 * abs(z_mid)       # the meshes differ there
     # the base mesh's chain is untouched: no continuation fields, its own values
     assert "overlap" not in res[0.25 * MM] and res[0.25 * MM]["mesh_segment"] == 0
+    # the other side's chain starts again from the base mesh: no new mesh on its way
+    assert "overlap" not in res[0.0] and res[0.0]["mesh_segment"] == 0
     assert abs(complex(res[0.25 * MM]["R_ohm"], res[0.25 * MM]["X_ohm"]) - z_mid) < 1e-6 * abs(z_mid)
 
 
