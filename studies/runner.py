@@ -32,9 +32,12 @@ _POLL_S = 0.25
 
 @dataclass(frozen=True)
 class Task:
-    """Points that share one mesh/geometry (``key`` names the group)."""
+    """Points that share one mesh/geometry (``key`` names the group).  ``context``: all the
+    group's points when ``points`` are only the missing ones (a morph chain's missing point
+    depends on the chain through the others: `studies.sweep_compute.morph_sweep`)."""
     key: str
     points: tuple[dict, ...]
+    context: tuple[dict, ...] = ()
 
 
 @dataclass
@@ -144,7 +147,7 @@ def run_stored_task(compute: Callable, task: Task, store_root: str) -> int:
     store = PointStore(store_root)
     missing = tuple(p for p in task.points if not store.has(point_key(p)))
     if missing:
-        compute(Task(task.key, missing), str(store_root))
+        compute(Task(task.key, missing, task.context or task.points), str(store_root))
     return len(missing)
 
 
@@ -245,7 +248,7 @@ def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: s
                 missing.append(p)
                 wanted[k] = task.key
         if missing:
-            todo.append(Task(task.key, tuple(missing)))
+            todo.append(Task(task.key, tuple(missing), task.context or task.points))
     total = len(seen)
     failures: list[tuple[str, str]] = []
 

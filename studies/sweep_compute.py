@@ -178,7 +178,7 @@ def _top_depth(anatomy) -> float:
     return a.depth - a.radius
 
 
-def morph_sweep(points, store) -> None:
+def morph_sweep(points, store, chain_points=None) -> None:
     """Artery radius or depth: one mesh morphed to every point (one topology).  The mesh is
     that of the point whose artery top lies nearest the middle of the points' range of top
     depths, so no point is morphed further than half the range (a mesh built at one end had
@@ -196,8 +196,17 @@ def morph_sweep(points, store) -> None:
     point of the new segment, so each step of the curve is a difference on one mesh and the
     curve keeps the base mesh's level (``R_raw_ohm`` / ``X_raw_ohm``: the new mesh's own
     values).  Where the new mesh cannot reach that point either, the offset is 0 and
-    ``overlap`` is false: the curve may step there (`studies.report.smoothness` shows it)."""
+    ``overlap`` is false: the curve may step there (`studies.report.smoothness` shows it).
+
+    ``chain_points``: all the task's points (default ``points``, the ones to compute).  The
+    base mesh, the chains and their new meshes are those of all of them, so a point
+    computed on a resume equals the uninterrupted run's: stored points are not solved
+    again, their records give the chain's values, new meshes and offsets (a new mesh is
+    rebuilt, deterministically, only when a point after it is missing)."""
     from phantoms.morph import MorphError, morph_phantom
+    from .runner import point_key
+    todo = {point_key(p) for p in points}
+    points = list(chain_points) if chain_points else list(points)
     c0 = time.process_time()
     anatomy, resolution = _nominal(points)
     montage = sweeps.point_montage({**points[0], "nominal": True}, anatomy)
@@ -221,7 +230,23 @@ def morph_sweep(points, store) -> None:
         phantom, cs = base_phantom, base_cs
         first, previous = base_first, base_previous
         offset, overlap, last = 0j, None, None   # last: (index, reported impedance)
+        rebuild = None          # a stored point where a new mesh began (built when needed)
         for i in side:
+            record = store.get(point_key(points[i])) if point_key(points[i]) not in todo \
+                else None
+            if record is not None:                 # done: its record carries the chain
+                r = record["result"]
+                if int(r.get("mesh_segment") or 0) != segment:
+                    segment, rebuild = int(r["mesh_segment"]), i
+                    offset = complex(r.get("segment_offset_R_ohm") or 0.0,
+                                     r.get("segment_offset_X_ohm") or 0.0)
+                    overlap = bool(r.get("overlap", False))
+                last = (i, complex(r["R_ohm"], r["X_ohm"]))
+                continue
+            if rebuild is not None:
+                phantom = build_phantom(anatomies[rebuild], montage, resolution)
+                cs = ConfigurationSystem(phantom, config, order)
+                first, previous, rebuild = None, [], None
             c1 = time.process_time()
             try:
                 morphed = morph_phantom(phantom, anatomies[i])
@@ -311,7 +336,7 @@ def compute_task(task, store_root: str) -> None:
         if sweep in ("frequency", "blood-conductivity"):
             admittivity_sweep(points, store)
         elif sweep in ("artery-radius", "artery-depth"):
-            morph_sweep(points, store)
+            morph_sweep(points, store, list(getattr(task, "context", ())) or points)
         elif sweep == "electrode-shift":
             shift_sweep(points, store)
         else:

@@ -305,6 +305,42 @@ def test_a_remeshed_depth_chain_is_continued_at_the_shared_point(tiny, tmp_path,
     assert abs(complex(res[0.25 * MM]["R_ohm"], res[0.25 * MM]["X_ohm"]) - z_mid) < 1e-6 * abs(z_mid)
 
 
+def test_a_resumed_morph_chain_equals_the_uninterrupted_one(tiny, tmp_path, monkeypatch):
+    """A point missing after a forced remesh of its chain, computed on a rerun: the run
+    replays the chain from the stored records (base mesh of all the points, the new mesh
+    and its offset) and gets the uninterrupted run's value, solving only that point."""
+    import phantoms.morph as morph
+    from studies.runner import PointStore, point_key, run_stored_task
+    from studies.sweep_compute import compute_task
+    preset, phantom = tiny
+    values = tuple(v * MM for v in (0.0, 0.25, 0.5, 0.75, 1.0))
+    st = Study("tiny-depth-resume", "artery-depth", (preset,), values, resolution=RESOLUTION)
+    check_study(st)
+    (task,) = plan(st)
+    by_value = {p["value"]: p for p in task.points if not p["nominal"]}
+    deep = lambda a: a.artery(sweeps.ARTERY).depth                       # noqa: E731
+    forced = deep(sweeps.point_anatomy(by_value[0.75 * MM], phantom.anatomy))
+    real = morph.morph_phantom
+
+    def refuse(ph, anatomy):
+        if deep(anatomy) == forced != deep(ph.anatomy):
+            raise morph.MorphError("forced: too large for this mesh")
+        return real(ph, anatomy)
+
+    monkeypatch.setattr(morph, "morph_phantom", refuse)
+    assert run_stored_task(compute_task, task, str(tmp_path)) == len(task.points)
+    store = PointStore(tmp_path)
+    whole = {v: store.get(point_key(p))["result"] for v, p in by_value.items()}
+    assert whole[0.75 * MM]["mesh_segment"] == 1 and whole[0.75 * MM]["overlap"] is True
+    assert whole[1.0 * MM]["mesh_segment"] == 1          # morphed from the 0.75 mm mesh
+    store.path(point_key(by_value[1.0 * MM])).unlink()
+    assert run_stored_task(compute_task, task, str(tmp_path)) == 1
+    again = store.get(point_key(by_value[1.0 * MM]))["result"]
+    for k in ("R_ohm", "X_ohm", "segment_offset_R_ohm", "segment_offset_X_ohm"):
+        assert again[k] == pytest.approx(whole[1.0 * MM][k], rel=1e-7), k   # solver tol
+    assert again["mesh_segment"] == 1 and again["overlap"] is True
+
+
 def test_shift_task_one_mesh_matches_a_fresh_mesh_per_position(tiny, tmp_path):
     """The electrode-shift task meshes once with the ring at every offset (default
     resolution): the nominal point is the zero-offset point of the same mesh, and the
