@@ -257,7 +257,7 @@ def morph_sweep(points, store, chain_points=None) -> None:
                 cs = ConfigurationSystem(phantom, config, order)
                 morphed, first, previous = morph_phantom(phantom, anatomies[i]), None, []
                 segment += 1
-                overlap = False
+                offset, overlap = 0j, False
                 if last is not None:
                     try:
                         back = morph_phantom(phantom, anatomies[last[0]])
