@@ -176,7 +176,7 @@ class _Beats:
     (for the physics phases) non-dimensional reference tables."""
 
     def __init__(self, split, data, scales: Scales, grid: Grid, dtype, device, tables: bool,
-                 wall_velocity: bool = False):
+                 wall_tables: bool = False):
         f = lambda x: torch.as_tensor(np.asarray(x), dtype=dtype, device=device)  # noqa: E731
         self.n = split.n
         self.res = f(data.normalise_resistance(split.resistance))
@@ -199,29 +199,31 @@ class _Beats:
                                   1, hemodynamics=hemo, a_bar=a)
             self.ic_p = f(scales.p_nd(ic["p"][..., 0]))                   # (n, nz)
             self.ic_uz = f(ic["u_z"][..., 0] / scales.velocity)           # (n, nr, nz)
-            if wall_velocity:       # the fluid on each beat's mean radius: the wall's velocity
+            if wall_tables:         # the fluid on each beat's mean radius: the wall's velocity
                 wall = reference_fields(split.bp, split.period, [1.0], zd, L,
                                         hemodynamics=hemo)
-                self.wall_uz = f(wall["u_z"][:, 0] / scales.velocity)     # (n, 2, L)
-                self.wall_ur = f(wall["u_r"][:, 0] / scales.velocity)
+                self.wall_uz = wall_series(f(wall["u_z"][:, 0] / scales.velocity))
+                self.wall_ur = wall_series(f(wall["u_r"][:, 0] / scales.velocity))
 
 
-def wall_velocity(table, beat, z, t, z_length: float):
+def wall_series(samples):
+    """Wall-velocity samples (n, 2, L) at the inlet and the outlet at L uniform times ->
+    the coefficients (n, 2, L // 2 + 1) of their trigonometric interpolant (`wall_velocity`),
+    computed once per training split."""
+    n_t = samples.shape[-1]
+    c = torch.fft.rfft(samples, dim=-1) / n_t
+    c[..., 1:(n_t + 1) // 2] *= 2               # both signs of k but for k = 0 and Nyquist
+    return c
+
+
+def wall_velocity(series, beat, z, t, z_length: float):
     """A component of the forward model's wall velocity at non-dimensional (z, t) (N,) of
-    beats ``beat`` (N,) from ``table`` (n, 2, L): its values at the inlet and the outlet at
-    L uniform times.  Trigonometric interpolation in t (exact for the forward model's L / 2
-    harmonics), linear in z (the domain, a few mm, is a small fraction of the pulse
-    wavelengths, metres to decimetres)."""
-    n_t = table.shape[-1]
-    c = torch.fft.rfft(table[beat], dim=-1) / n_t                  # (N, 2, n_t // 2 + 1)
-    k = torch.arange(c.shape[-1], dtype=t.dtype, device=t.device)
-    w = torch.full_like(k, 2.0)
-    w[0] = 1.0
-    if n_t % 2 == 0:
-        w[-1] = 1.0
-    kt = t.detach()[:, None] * k[None, :]
-    y = (c.real * (w * torch.cos(kt))[:, None, :] - c.imag * (w * torch.sin(kt))[:, None, :]
-         ).sum(dim=-1)                                             # (N, 2)
+    beats ``beat`` (N,) from its `wall_series` (n, 2, K + 1): trigonometric in t (exact for
+    the forward model's harmonics), linear in z (the domain, a few mm, is a small fraction
+    of the pulse wavelengths, metres to decimetres)."""
+    c = series[beat]                                               # (N, 2, K + 1)
+    kt = t.detach()[:, None] * torch.arange(c.shape[-1], dtype=t.dtype, device=t.device)
+    y = (c.real * torch.cos(kt)[:, None, :] - c.imag * torch.sin(kt)[:, None, :]).sum(dim=-1)
     wz = (z.detach() / z_length).clamp(0.0, 1.0)
     return y[:, 0] * (1 - wz) + y[:, 1] * wz
 
@@ -266,12 +268,13 @@ def _physics_losses(model, beats: _Beats, idx, pts: dict, scales: Scales, grid: 
     f_bc = lambda r, z, t: model.fields(r, z, t, tags, bb)             # noqa: E731
     z_bc, t_bc = g(bc["z"]), g(bc["t"])
     r_wall, p_base = wall_position(f_bc, z_bc, t_bc, a2_bc, scales, ph["wall_iterations"])
-    noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
+    if ph["wall"] == "forward":                # the forward model's radial wall velocity
+        _, noslip, ur_w = f_bc(r_wall, z_bc, t_bc)
+        nopen = ur_w - wall_velocity(beats.wall_ur, idx[bb], z_bc, t_bc, grid.z_length)
+    else:                                      # eq. 40e with eq. 44
+        noslip, nopen = wall_residuals(f_bc, r_wall, z_bc, t_bc, a2_bc, scales)
     if ph["wall"] != "paper":                  # the wall's axial velocity, not 0 (eq. 40d)
         noslip = noslip - wall_velocity(beats.wall_uz, idx[bb], z_bc, t_bc, grid.z_length)
-    if ph["wall"] == "forward":                # the forward model's radial wall velocity
-        _, _, ur_w = f_bc(r_wall, z_bc, t_bc)
-        nopen = ur_w - wall_velocity(beats.wall_ur, idx[bb], z_bc, t_bc, grid.z_length)
     l_bc = torch.mean((noslip / s_u) ** 2 + (nopen / s_r) ** 2)
     # step 8: stitch points and extra PDE points between r = 1 and the wall
     u = torch.rand(2, r_wall.numel(), generator=_GEN[0], dtype=torch.float64)
@@ -473,7 +476,7 @@ def train(config: dict, data, out_dir, resume: bool = True, device: str | None =
     need_tables = cfg["train"]["phase2_epochs"] + cfg["train"]["phase3_epochs"] > 0
     t0 = time.perf_counter()
     train_b = _Beats(data.train, data, scales, grid, dtype, dev, need_tables,
-                     wall_velocity=cfg["physics"]["wall"] != "paper")
+                     wall_tables=cfg["physics"]["wall"] != "paper")
     val_b = _Beats(data.val, data, scales, grid, dtype, dev, False)
     t_tables = time.perf_counter() - t0
 

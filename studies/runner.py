@@ -39,6 +39,11 @@ class Task:
     points: tuple[dict, ...]
     context: tuple[dict, ...] = ()
 
+    @property
+    def group(self) -> tuple[dict, ...]:
+        """All the group's points (``context``, or ``points`` when it is the whole group)."""
+        return self.context or self.points
+
 
 @dataclass
 class RunSummary:
@@ -147,7 +152,7 @@ def run_stored_task(compute: Callable, task: Task, store_root: str) -> int:
     store = PointStore(store_root)
     missing = tuple(p for p in task.points if not store.has(point_key(p)))
     if missing:
-        compute(Task(task.key, missing, task.context or task.points), str(store_root))
+        compute(Task(task.key, missing, task.group), str(store_root))
     return len(missing)
 
 
@@ -248,7 +253,7 @@ def run_tasks(tasks: Iterable[Task], compute: Callable, store_root, scheduler: s
                 missing.append(p)
                 wanted[k] = task.key
         if missing:
-            todo.append(Task(task.key, tuple(missing), task.context or task.points))
+            todo.append(Task(task.key, tuple(missing), task.group))
     total = len(seen)
     failures: list[tuple[str, str]] = []
 

@@ -232,8 +232,8 @@ def morph_sweep(points, store, chain_points=None) -> None:
         offset, overlap, last = 0j, None, None   # last: (index, reported impedance)
         rebuild = None          # a stored point where a new mesh began (built when needed)
         for i in side:
-            record = store.get(point_key(points[i])) if point_key(points[i]) not in todo \
-                else None
+            pkey = point_key(points[i])
+            record = None if pkey in todo else store.get(pkey)
             if record is not None:                 # done: its record carries the chain
                 r = record["result"]
                 if int(r.get("mesh_segment") or 0) != segment:
@@ -336,7 +336,7 @@ def compute_task(task, store_root: str) -> None:
         if sweep in ("frequency", "blood-conductivity"):
             admittivity_sweep(points, store)
         elif sweep in ("artery-radius", "artery-depth"):
-            morph_sweep(points, store, list(getattr(task, "context", ())) or points)
+            morph_sweep(points, store, list(task.group))
         elif sweep == "electrode-shift":
             shift_sweep(points, store)
         else:

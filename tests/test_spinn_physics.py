@@ -143,13 +143,15 @@ def test_reference_fields_agree_with_the_forward_model(location):
     assert np.allclose(ref["mean_radius"], res.mean_radius, rtol=1e-14)
 
 
-def test_wall_velocity_interpolates_the_forward_models_wall():
-    """spinn.train's wall = "forward" targets: the forward model's u_z and u_r on each beat's
+@pytest.mark.parametrize("n_samples", [64, 63])             # even (a Nyquist term) and odd
+def test_wall_velocity_interpolates_the_forward_models_wall(n_samples):
+    """The wall = "sliding" / "forward" targets: the forward model's u_z and u_r on each beat's
     mean radius (the untethered wall slides axially: u_z is not zero there) tabulated at the
     inlet and the outlet, interpolated to (z, t) anywhere in the domain; reference: the
     forward model evaluated there directly on an 8x finer time grid."""
-    from spinn.train import wall_velocity
+    from spinn.train import wall_series, wall_velocity
     bp, period = _beats()
+    bp = bp[:, :n_samples]
     n, n_t = bp.shape
     a_bar, zl = 1.22e-3, 3.57
     tables = reference_fields(bp, period, [1.0], [0.0, zl * a_bar], n_t)
@@ -159,7 +161,8 @@ def test_wall_velocity_interpolates_the_forward_models_wall():
     beat, iz, it = np.meshgrid(np.arange(n), np.arange(3), np.arange(8 * n_t), indexing="ij")
     for name in ("u_z", "u_r"):
         wall = fine[name][:, 0]
-        got = wall_velocity(torch.as_tensor(tables[name][:, 0]), torch.as_tensor(beat.ravel()),
+        series = wall_series(torch.as_tensor(tables[name][:, 0]))
+        got = wall_velocity(series, torch.as_tensor(beat.ravel()),
                             torch.as_tensor(z_nd[iz.ravel()]),
                             torch.as_tensor(2 * np.pi * it.ravel() / (8 * n_t)), zl)
         err = np.abs(got.numpy() - wall[beat.ravel(), iz.ravel(), it.ravel()])

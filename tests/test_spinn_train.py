@@ -112,12 +112,13 @@ def test_resume_is_exact(data, tmp_path, stop_at):
         train({**cfg, "seed": 2}, data, tmp_path / "cut", log=_quiet)
 
 
-def test_fixed_weights_apply_when_adaptive_is_off(data, tmp_path):
+@pytest.mark.parametrize("wall", ["paper", "forward"])     # the two non-default wall paths
+def test_fixed_weights_apply_when_adaptive_is_off(data, tmp_path, wall):
     """With adaptive = false every configured weight weighs its term (the adaptive weights'
     initial values must not override ic / bc / data / stitch): the logged total equals the
     weighted sum of the logged terms."""
     w = {"pde": 0.5, "ic": 3.0, "bc": 0.25, "data": 2.0, "stitch": 0.5, "bp": 7.0}
-    cfg = {**TINY, "physics": {**TINY["physics"], "wall": "paper"},   # eq. 40d-e path too
+    cfg = {**TINY, "physics": {**TINY["physics"], "wall": wall},
            "train": {**TINY["train"], "phase1_epochs": 1, "phase2_epochs": 1,
                      "phase3_epochs": 1, "adaptive": False, "weights": w}}
     train(cfg, data, tmp_path / "run", log=_quiet)
