@@ -128,14 +128,54 @@ def waveform_features(y: np.ndarray) -> dict[str, np.ndarray]:
 # Sobol indices (generic: any vectorised model)
 # ---------------------------------------------------------------------------------------
 
+class BlockStore:
+    """Finished blocks of a Sobol run on disk: ``DIR/<key>/<start>.npz`` (outputs of the
+    samples from ``start``), written atomically, so a block is there complete or not at all.
+    ``key`` hashes everything that defines the run (problem, N, seed, block size, model
+    identity): a rerun with other arguments never reuses a block."""
+
+    def __init__(self, root, definition: dict):
+        import hashlib
+        text = json.dumps(definition, sort_keys=True, default=str)
+        self.key = hashlib.sha256(text.encode()).hexdigest()[:16]
+        self.dir = Path(root) / self.key
+        self.dir.mkdir(parents=True, exist_ok=True)
+        definition_file = self.dir / "run.json"
+        if not definition_file.exists():
+            write_atomically(definition_file, lambda tmp: Path(tmp).write_text(text))
+
+    def _path(self, start: int) -> Path:
+        return self.dir / f"{int(start):012d}.npz"
+
+    def get(self, start: int) -> dict[str, np.ndarray] | None:
+        """The stored outputs of the block at ``start``, or None."""
+        path = self._path(start)
+        if not path.exists():
+            return None
+        with np.load(path) as f:
+            return {k: f[k] for k in f.files}
+
+    def put(self, start: int, outputs: dict[str, np.ndarray]) -> None:
+        def write(tmp):
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **outputs)
+        write_atomically(self._path(start), write)
+
+
 def sobol_indices(parameters, model, n: int, seed: int = 0, block: int = 16384,
-                  progress: bool = False, num_resamples: int = 100) -> tuple[pd.DataFrame, dict]:
+                  progress: bool = False, num_resamples: int = 100,
+                  checkpoint: Path | str | None = None,
+                  identity: dict | None = None) -> tuple[pd.DataFrame, dict]:
     """First- and total-order Sobol indices of every output of ``model``.
 
     ``parameters``: `Parameter` list (uniform on [low, high]); ``model(X)`` maps an (m, D)
     array of samples to a dict output -> (m,) array; ``n``: SALib base sample (N (D + 2)
-    evaluations, Sobol' sequence, scrambled with ``seed``).  Returns the table (columns
-    output, parameter, S1, S1_conf, ST, ST_conf) and run information."""
+    evaluations, Sobol' sequence, scrambled with ``seed``).  ``checkpoint``: a folder where
+    each block of ``block`` samples is stored as soon as it is evaluated (`BlockStore`), so a
+    killed run, rerun with the same arguments, evaluates only the missing blocks;
+    ``identity``: what else defines the model (data, options), part of the blocks' key.
+    Returns the table (columns output, parameter, S1, S1_conf, ST, ST_conf) and run
+    information."""
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
 
@@ -147,18 +187,29 @@ def sobol_indices(parameters, model, n: int, seed: int = 0, block: int = 16384,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                   # N not a power of 2: allowed
         X = sobol_sample.sample(problem, int(n), calc_second_order=False, seed=seed)
+    store = None
+    if checkpoint is not None:
+        store = BlockStore(checkpoint, {"problem": problem, "base_samples": int(n),
+                                        "seed": seed, "block": int(block),
+                                        "model": identity or {}})
     t0 = time.perf_counter()
     outputs: dict[str, np.ndarray] = {}
     starts = range(0, X.shape[0], block)
     if progress:
         from tqdm import tqdm
         starts = tqdm(starts, desc="Sobol samples", unit="block")
+    evaluated = 0
     for s0 in starts:
-        y = model(X[s0:s0 + block])
+        y = store.get(s0) if store is not None else None
+        if y is None:
+            y = {k: np.asarray(v, dtype=float) for k, v in model(X[s0:s0 + block]).items()}
+            for k, v in y.items():
+                if not np.all(np.isfinite(v)):
+                    raise ValueError(f"model output {k!r} is not finite for some samples")
+            evaluated += min(block, X.shape[0] - s0)
+            if store is not None:
+                store.put(s0, y)
         for k, v in y.items():
-            v = np.asarray(v, dtype=float)
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"model output {k!r} is not finite for some samples")
             outputs.setdefault(k, np.empty(X.shape[0]))[s0:s0 + v.size] = v
     seconds = time.perf_counter() - t0
     rows = []
@@ -167,16 +218,23 @@ def sobol_indices(parameters, model, n: int, seed: int = 0, block: int = 16384,
             s = {"S1": np.zeros(len(parameters)), "S1_conf": np.zeros(len(parameters)),
                  "ST": np.zeros(len(parameters)), "ST_conf": np.zeros(len(parameters))}
         else:
+            # SALib seeds its bootstrap only for a truthy seed (0 would draw unseeded
+            # resamples: confidence intervals that change from run to run)
             s = sobol_analyze.analyze(problem, y, calc_second_order=False,
-                                      num_resamples=num_resamples, seed=seed)
+                                      num_resamples=num_resamples, seed=seed + 1)
         for i, p in enumerate(parameters):
             rows.append({"output": k, "parameter": p.name, "S1": float(s["S1"][i]),
                          "S1_conf": float(s["S1_conf"][i]), "ST": float(s["ST"][i]),
                          "ST_conf": float(s["ST_conf"][i])})
     info = {"base_samples": int(n), "evaluations": int(X.shape[0]), "seconds": seconds,
-            "evaluations_per_second": X.shape[0] / max(seconds, 1e-9), "seed": seed,
+            "evaluated_this_run": evaluated,
+            "reused_from_checkpoint": int(X.shape[0]) - evaluated,
+            "evaluations_per_second": evaluated / max(seconds, 1e-9), "seed": seed,
             "sampler": "SALib.sample.sobol (Saltelli, no second order, scrambled Sobol')",
-            "estimator": f"SALib.analyze.sobol (bootstrap {num_resamples}, 95 %)"}
+            "estimator": f"SALib.analyze.sobol (bootstrap {num_resamples}, 95 %, "
+                         f"resampling seed {seed + 1})"}
+    if store is not None:
+        info["checkpoint_dir"] = str(store.dir)
     return pd.DataFrame(rows), info
 
 
@@ -251,18 +309,33 @@ def _forward_for(forward: BatchForward | None, artery_model: str | None) -> Batc
     return forward
 
 
+def _beats_digest(beats: xr.Dataset) -> str:
+    """sha256 (16 hex digits) of the beats' pressures and periods: the BP data's identity."""
+    import hashlib
+    h = hashlib.sha256()
+    for name in ("pressure", "period"):
+        h.update(np.ascontiguousarray(beats[name].values, dtype=float).tobytes())
+    return h.hexdigest()[:16]
+
+
 def run_gsa(kind: str, samples: int, beats: xr.Dataset | None = None, data_dir=None,
             seed: int = 0, progress: bool = False, forward: BatchForward | None = None,
-            artery_model: str | None = None) -> tuple[pd.DataFrame, dict]:
+            artery_model: str | None = None,
+            checkpoint: Path | str | None = None) -> tuple[pd.DataFrame, dict]:
     """Sobol indices of the ``kind`` ('conductivity' or 'resistance') features; see module.
-    ``artery_model``: "paper" (default) or "corrected" (or that of ``forward``)."""
+    ``artery_model``: "paper" (default) or "corrected" (or that of ``forward``);
+    ``checkpoint``: folder of finished sample blocks (see `sobol_indices`), keyed by the
+    analysis, the model's options, the BP beats and the package version."""
     if kind not in ANALYSES:
         raise ValueError(f"analysis = {kind!r} is not one of {sorted(ANALYSES)}")
     forward = _forward_for(forward, artery_model)
     beats = beats if beats is not None else load_bp_beats(data_dir)
     sampler = _ForwardSampler(kind, ANALYSES[kind], beats, forward)
+    identity = {"analysis": kind, "bp_location": forward.bp_location,
+                "artery_model": forward.artery_model, "beats": _beats_digest(beats),
+                "package_version": _package_version()}
     table, info = sobol_indices(ANALYSES[kind], sampler, samples, seed=seed,
-                                progress=progress)
+                                progress=progress, checkpoint=checkpoint, identity=identity)
     info.update(analysis=kind, n_beats=int(beats.sizes["beat"]),
                 bp_data_dir=str(beats.attrs.get("data_dir", "")),
                 parameters=[vars(p) for p in ANALYSES[kind]],
@@ -418,7 +491,10 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
         raise ValueError(f"out = {str(out)!r} exists and is not a folder")
     forward = BatchForward(bp_location, artery_model=artery_model)
     beats = load_bp_beats(data_dir)
-    table, info = run_gsa(kind, samples, beats, seed=seed, progress=progress, forward=forward)
+    # finished sample blocks live in OUT/checkpoint until the results are written: a killed
+    # run, rerun with the same arguments, evaluates only the blocks it had not finished
+    table, info = run_gsa(kind, samples, beats, seed=seed, progress=progress, forward=forward,
+                          checkpoint=out / "checkpoint")
     local = local_sensitivity(beats, forward)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"sobol_csv": out / "sobol.csv", "sobol_png": out / "sobol.png",
@@ -429,12 +505,7 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
     plot_sobol(table, ANALYSES[kind], paths["sobol_png"],
                f"Sobol indices, {kind} ({info['evaluations']:,} evaluations, "
                f"{artery_model} artery model)")
-    try:
-        from importlib.metadata import version
-        pkg = version("wrist-bioz")
-    except Exception:
-        pkg = "unknown"
-    info.update(package_version=pkg, bp_windows=beats.attrs.get("windows", ""),
+    info.update(package_version=_package_version(), bp_windows=beats.attrs.get("windows", ""),
                 bp_counts=beats.attrs.get("counts_per_source", ""),
                 created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     local.attrs.update(provenance=json.dumps(info, default=str))
@@ -446,4 +517,18 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
         plot_local(local, "resistance", paths["local_png"])
     write_atomically(paths["provenance"],
                      lambda tmp: Path(tmp).write_text(json.dumps(info, indent=1, default=str)))
+    import shutil
+    shutil.rmtree(info["checkpoint_dir"], ignore_errors=True)
+    try:
+        (out / "checkpoint").rmdir()             # only if no other run's blocks are left
+    except OSError:
+        pass
     return paths
+
+
+def _package_version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("wrist-bioz")
+    except Exception:
+        return "unknown"

@@ -48,6 +48,30 @@ def test_batch_forward_matches_forward_model_per_row(rng):
             assert err < 1e-6, (i, key, err)
 
 
+def test_batch_forward_local_beat_is_the_pressure_at_the_segment_centre():
+    """bp_location='local' against ForwardModel(tree='single'): fed the pressure that
+    ForwardModel reports at the centre of the distal segment, it gives ForwardModel's
+    radius, conductivity and resistance.  ForwardModel inflates the tube with the mean
+    pressure at the origin (2 mmHg above the centre's here), 'local' with the given beat's
+    mean, so the centre beat is given the origin's mean."""
+    beats = generate_beats(3, seed=4)
+    p, T = beats["pressure"].values, beats["period"].values
+    for i in range(3):
+        ref = ForwardModel(tree="single")(p[i], period=T[i])
+        centre = ref.hemodynamics.pressure
+        assert 100 < p[i].mean() - centre.mean() < 1000          # Pa: the mean flow's drop
+        beat = centre - centre.mean() + p[i].mean()
+        out = BatchForward("local")(beat[None], T[i:i + 1])
+        for key, r in (("radius", ref.radius), ("sigma_blood", ref.sigma_blood),
+                       ("resistance", ref.resistance)):
+            err = np.abs(out[key][0] - r).max() / np.ptp(r)
+            assert err < 1e-6, (i, key, err)
+        # the origin's beat read as the centre's is a different wave: the test can fail
+        wrong = BatchForward("local")(p[i][None], T[i:i + 1])
+        assert np.abs(wrong["resistance"][0] - ref.resistance).max() > 1e-3 * np.ptp(
+            ref.resistance)
+
+
 def test_batch_forward_rejects_bad_rows():
     beats = generate_beats(2, seed=1)
     p, T = beats["pressure"].values, beats["period"].values

@@ -41,6 +41,73 @@ def test_sobol_indices_of_ishigami_match_closed_form():
     assert (t["S1_conf"] > 0).all() and (t["S1_conf"] < 0.1).all()
 
 
+ISHIGAMI_SCRIPT = """
+import sys, time
+import numpy as np
+from studies import gsa
+params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+def model(X):
+    time.sleep(0.3)
+    x1, x2, x3 = X.T
+    return {"y": np.sin(x1) + 7 * np.sin(x2) ** 2 + 0.1 * x3 ** 4 * np.sin(x1)}
+gsa.sobol_indices(params, model, 1024, seed=3, block=400, checkpoint=sys.argv[1],
+                  identity={"model": "ishigami"})
+"""
+
+
+def _ishigami(X):
+    x1, x2, x3 = X.T
+    return {"y": np.sin(x1) + 7 * np.sin(x2) ** 2 + 0.1 * x3 ** 4 * np.sin(x1)}
+
+
+def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
+    """SIGKILL a run after some blocks are stored; the rerun evaluates only the missing
+    samples and gives the uninterrupted run's indices exactly."""
+    import os
+    import signal
+    import time
+    ckpt = tmp_path / "ckpt"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-c", ISHIGAMI_SCRIPT, str(ckpt)], env=env)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(ckpt.glob("*/*.npz"))) < 3:
+        assert proc.poll() is None, "the run ended before it was killed"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    stored = len(list(ckpt.glob("*/*.npz")))
+    n_blocks = -(-1024 * 5 // 400)
+    assert 3 <= stored < n_blocks
+    params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+    calls = []
+
+    def counting(X):
+        calls.append(len(X))
+        return _ishigami(X)
+
+    resumed, info = gsa.sobol_indices(params, counting, 1024, seed=3, block=400,
+                                      checkpoint=ckpt, identity={"model": "ishigami"})
+    assert len(calls) == n_blocks - stored
+    assert info["reused_from_checkpoint"] + info["evaluated_this_run"] == 1024 * 5
+    assert info["evaluated_this_run"] == sum(calls)
+    whole, _ = gsa.sobol_indices(params, _ishigami, 1024, seed=3, block=400)
+    pd.testing.assert_frame_equal(resumed, whole)
+    # another seed or model identity is another run: nothing is reused
+    calls.clear()
+    gsa.sobol_indices(params, counting, 1024, seed=3, block=400, checkpoint=ckpt,
+                      identity={"model": "ishigami", "option": 1})
+    assert len(calls) == n_blocks
+
+
+def test_sobol_confidence_intervals_are_reproducible_with_seed_0():
+    """The default seed 0 reproduces the bootstrap intervals too (SALib alone leaves its
+    resampling unseeded for seed 0)."""
+    params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+    a, _ = gsa.sobol_indices(params, _ishigami, 256, seed=0)
+    b, _ = gsa.sobol_indices(params, _ishigami, 256, seed=0)
+    pd.testing.assert_frame_equal(a, b)
+
+
 def test_waveform_features_of_a_known_waveform():
     n = 100
     t = np.arange(n) / n
@@ -140,3 +207,4 @@ def test_cli_writes_sobol_csv_and_figures(tmp_path):
     for png in ("sobol.png", "local.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
     assert (out / "gsa.json").exists() and (out / "local.nc").exists()
+    assert not (out / "checkpoint").exists()         # blocks go once the results are written
