@@ -66,7 +66,7 @@ def test_batch_forward_local_beat_is_the_pressure_at_the_segment_centre():
                        ("resistance", ref.resistance)):
             err = np.abs(out[key][0] - r).max() / np.ptp(r)
             assert err < 1e-6, (i, key, err)
-        # the origin's beat read as the centre's is a different wave: the test can fail
+        # the origin's beat read as the centre's does not match: the check has teeth
         wrong = BatchForward("local")(p[i][None], T[i:i + 1])
         assert np.abs(wrong["resistance"][0] - ref.resistance).max() > 1e-3 * np.ptp(
             ref.resistance)

@@ -17,16 +17,21 @@ ROOT = Path(__file__).resolve().parents[1]
 SMALL_ABP = ROOT.parent / "shared" / "data" / "abp" / "mimicdb-237-wfdb-checkpkg"
 
 
+ISHIGAMI_A, ISHIGAMI_B = 7.0, 0.1
+ISHIGAMI_PARAMETERS = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+
+
+def _ishigami(X):
+    """The Ishigami function (a = 7, b = 0.1), a Sobol benchmark with closed-form indices."""
+    x1, x2, x3 = X.T
+    return {"y": np.sin(x1) + ISHIGAMI_A * np.sin(x2) ** 2
+            + ISHIGAMI_B * x3 ** 4 * np.sin(x1)}
+
+
 def test_sobol_indices_of_ishigami_match_closed_form():
     """Ishigami function (a = 7, b = 0.1) through the same sampling/estimation code path."""
-    a, b = 7.0, 0.1
-    params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
-
-    def model(X):
-        x1, x2, x3 = X.T
-        return {"y": np.sin(x1) + a * np.sin(x2) ** 2 + b * x3 ** 4 * np.sin(x1)}
-
-    table, info = gsa.sobol_indices(params, model, 4096, seed=1, block=3000)
+    a, b = ISHIGAMI_A, ISHIGAMI_B
+    table, info = gsa.sobol_indices(ISHIGAMI_PARAMETERS, _ishigami, 4096, seed=1, block=3000)
     assert info["evaluations"] == 4096 * 5
     v1 = 0.5 * (1 + b * np.pi ** 4 / 5) ** 2
     v2 = a ** 2 / 8
@@ -41,23 +46,18 @@ def test_sobol_indices_of_ishigami_match_closed_form():
     assert (t["S1_conf"] > 0).all() and (t["S1_conf"] < 0.1).all()
 
 
+#: a slow Ishigami run (0.3 s per block) for the kill test, in its own process
 ISHIGAMI_SCRIPT = """
 import sys, time
-import numpy as np
+sys.path.insert(0, sys.argv[2])
 from studies import gsa
-params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+from test_gsa import ISHIGAMI_PARAMETERS, _ishigami
 def model(X):
     time.sleep(0.3)
-    x1, x2, x3 = X.T
-    return {"y": np.sin(x1) + 7 * np.sin(x2) ** 2 + 0.1 * x3 ** 4 * np.sin(x1)}
-gsa.sobol_indices(params, model, 1024, seed=3, block=400, checkpoint=sys.argv[1],
-                  identity={"model": "ishigami"})
+    return _ishigami(X)
+gsa.sobol_indices(ISHIGAMI_PARAMETERS, model, 1024, seed=3, block=400,
+                  checkpoint=sys.argv[1], identity={"model": "ishigami"})
 """
-
-
-def _ishigami(X):
-    x1, x2, x3 = X.T
-    return {"y": np.sin(x1) + 7 * np.sin(x2) ** 2 + 0.1 * x3 ** 4 * np.sin(x1)}
 
 
 def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
@@ -68,7 +68,8 @@ def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
     import time
     ckpt = tmp_path / "ckpt"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-c", ISHIGAMI_SCRIPT, str(ckpt)], env=env)
+    proc = subprocess.Popen([sys.executable, "-c", ISHIGAMI_SCRIPT, str(ckpt),
+                             str(Path(__file__).parent)], env=env)
     deadline = time.time() + 120
     while time.time() < deadline and len(list(ckpt.glob("*/*.npz"))) < 3:
         assert proc.poll() is None, "the run ended before it was killed"
@@ -78,7 +79,7 @@ def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
     stored = len(list(ckpt.glob("*/*.npz")))
     n_blocks = -(-1024 * 5 // 400)
     assert 3 <= stored < n_blocks
-    params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
+    params = ISHIGAMI_PARAMETERS
     calls = []
 
     def counting(X):
@@ -92,7 +93,7 @@ def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
     assert info["evaluated_this_run"] == sum(calls)
     whole, _ = gsa.sobol_indices(params, _ishigami, 1024, seed=3, block=400)
     pd.testing.assert_frame_equal(resumed, whole)
-    # another seed or model identity is another run: nothing is reused
+    # another model identity is another run: nothing is reused
     calls.clear()
     gsa.sobol_indices(params, counting, 1024, seed=3, block=400, checkpoint=ckpt,
                       identity={"model": "ishigami", "option": 1})
@@ -102,9 +103,8 @@ def test_a_killed_sobol_run_resumes_from_its_finished_blocks(tmp_path):
 def test_sobol_confidence_intervals_are_reproducible_with_seed_0():
     """The default seed 0 reproduces the bootstrap intervals too (SALib alone leaves its
     resampling unseeded for seed 0)."""
-    params = [gsa.Parameter(f"x{i}", f"x{i}", 0.0, -np.pi, np.pi) for i in (1, 2, 3)]
-    a, _ = gsa.sobol_indices(params, _ishigami, 256, seed=0)
-    b, _ = gsa.sobol_indices(params, _ishigami, 256, seed=0)
+    a, _ = gsa.sobol_indices(ISHIGAMI_PARAMETERS, _ishigami, 256, seed=0)
+    b, _ = gsa.sobol_indices(ISHIGAMI_PARAMETERS, _ishigami, 256, seed=0)
     pd.testing.assert_frame_equal(a, b)
 
 
