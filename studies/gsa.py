@@ -53,6 +53,7 @@ from analytic.hemodynamics.parameters import TABLE1_HEART_RATE, TABLE1_HEMO_RANG
 from analytic.parameters import TABLE1_RANGES
 
 from .outputs import write_atomically
+from .runner import package_version, point_key
 
 FEATURES = ("mean", "peak_to_peak", "time_of_min", "time_of_max")
 
@@ -131,13 +132,13 @@ def waveform_features(y: np.ndarray) -> dict[str, np.ndarray]:
 class BlockStore:
     """Finished blocks of a Sobol run on disk: ``DIR/<key>/<start>.npz`` (outputs of the
     samples from ``start``), written atomically, so a block is there complete or not at all.
-    ``key`` hashes everything that defines the run (problem, N, seed, block size, model
-    identity): a rerun with other arguments never reuses a block."""
+    ``key`` is the `studies.runner.point_key` of everything that defines the run (problem,
+    N, seed, block size, model identity; the package version): a rerun with other arguments
+    never reuses a block."""
 
     def __init__(self, root, definition: dict):
-        import hashlib
-        text = json.dumps(definition, sort_keys=True, default=str)
-        self.key = hashlib.sha256(text.encode()).hexdigest()[:16]
+        text = json.dumps(definition, sort_keys=True)
+        self.key = point_key(definition)
         self.dir = Path(root) / self.key
         self.dir.mkdir(parents=True, exist_ok=True)
         definition_file = self.dir / "run.json"
@@ -325,15 +326,14 @@ def run_gsa(kind: str, samples: int, beats: xr.Dataset | None = None, data_dir=N
     """Sobol indices of the ``kind`` ('conductivity' or 'resistance') features; see module.
     ``artery_model``: "paper" (default) or "corrected" (or that of ``forward``);
     ``checkpoint``: folder of finished sample blocks (see `sobol_indices`), keyed by the
-    analysis, the model's options, the BP beats and the package version."""
+    analysis, the model's options and the BP beats (and the package version)."""
     if kind not in ANALYSES:
         raise ValueError(f"analysis = {kind!r} is not one of {sorted(ANALYSES)}")
     forward = _forward_for(forward, artery_model)
     beats = beats if beats is not None else load_bp_beats(data_dir)
     sampler = _ForwardSampler(kind, ANALYSES[kind], beats, forward)
     identity = {"analysis": kind, "bp_location": forward.bp_location,
-                "artery_model": forward.artery_model, "beats": _beats_digest(beats),
-                "package_version": _package_version()}
+                "artery_model": forward.artery_model, "beats": _beats_digest(beats)}
     table, info = sobol_indices(ANALYSES[kind], sampler, samples, seed=seed,
                                 progress=progress, checkpoint=checkpoint, identity=identity)
     info.update(analysis=kind, n_beats=int(beats.sizes["beat"]),
@@ -505,7 +505,7 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
     plot_sobol(table, ANALYSES[kind], paths["sobol_png"],
                f"Sobol indices, {kind} ({info['evaluations']:,} evaluations, "
                f"{artery_model} artery model)")
-    info.update(package_version=_package_version(), bp_windows=beats.attrs.get("windows", ""),
+    info.update(package_version=package_version(), bp_windows=beats.attrs.get("windows", ""),
                 bp_counts=beats.attrs.get("counts_per_source", ""),
                 created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     local.attrs.update(provenance=json.dumps(info, default=str))
@@ -525,10 +525,3 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
         pass
     return paths
 
-
-def _package_version() -> str:
-    try:
-        from importlib.metadata import version
-        return version("wrist-bioz")
-    except Exception:
-        return "unknown"
