@@ -100,7 +100,7 @@ def _cmd_evaluate(args) -> int:
         raise ValueError(f"--model = {str(model)!r} has no model.json (a folder written by "
                          "`wrist-bioz spinn train`)")
     _paths(args.data)
-    if args.velocity_beats < 0:
+    if args.velocity_beats is not None and args.velocity_beats < 0:
         raise ValueError(f"--velocity-beats = {args.velocity_beats} is outside the allowed "
                          "range: >= 0")
     out = Path(args.out) if args.out else None
@@ -148,8 +148,9 @@ def add_commands(sub) -> None:
     ev.add_argument("--out", default=None, help="folder of the figures (default: --model)")
     ev.add_argument("--no-baselines", action="store_true",
                     help="skip the linear and MLP baselines")
-    ev.add_argument("--velocity-beats", type=int, default=64,
-                    help="test beats compared with the forward model's velocity (default 64)")
+    ev.add_argument("--velocity-beats", type=int, default=None,
+                    help="beats of each split compared with the forward model's velocity, "
+                         "evenly spaced (default: all; 0: none)")
     ev.set_defaults(run=_cmd_evaluate)
 
     tiny = ssub.add_parser("tiny-data", help="small synthetic dataset (generator beats, "

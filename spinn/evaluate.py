@@ -8,7 +8,8 @@ SBP (DBP) values (as ``sklearn.metrics.r2_score``); ``*_mae`` the mean absolute 
 Bland-Altman ``*_me`` (mean error, predicted - reference) and ``*_loa`` (me +- 1.96 sd of the
 signed errors); waveform ``armse`` / ``amae`` (RMS / mean absolute error over all samples of
 all beats).  ``velocity_rmse_cm_s``: RMS difference of the sPINN's axial velocity and the
-forward model's (`spinn.fields.reference_fields`) on a fixed (r, z, t) grid per test beat.
+forward model's (`spinn.fields.reference_fields`) on a fixed (r, z, t) grid over every beat
+of the split (or evenly spaced ones), also per source (real, generator) in ``info``.
 
 `evaluate` rebuilds the model's splits from the dataset file (same data options and seed,
 from ``model.json``), predicts the test split and the test-exclusive subjects with the sPINN
@@ -234,20 +235,38 @@ def af_predict(model, data: SpinnData, split: BeatSplit) -> np.ndarray:
     return data.denormalise_bp(out)
 
 
-def _velocity(model, meta, split: BeatSplit, max_beats: int, z: np.ndarray):
-    """(u_z RMSE in cm/s or None, the first beat's predicted and reference u_z on the grid)."""
+def velocity_beat_indices(n: int, max_beats: int | None) -> np.ndarray:
+    """Beats of an n-beat split on the velocity grid: all (``max_beats`` None or >= n), else
+    ``max_beats`` evenly spaced over the split, first and last included.  Why spaced: a
+    split is ordered by record, so its first beats are a few records' (the first 64 test
+    beats of the acceptance data come from 5 of its 114 subjects)."""
+    if max_beats is None or max_beats >= n:
+        return np.arange(n)
+    if max_beats == 1:
+        return np.array([0])
+    return np.unique(np.round(np.linspace(0, n - 1, max_beats)).astype(int))
+
+
+def _velocity(model, meta, split: BeatSplit, max_beats: int | None, z: np.ndarray):
+    """(u_z RMSE in cm/s or None, the RMSE of the real and of the generator beats among
+    them, the first beat's predicted and reference u_z on the grid)."""
+    from .data import GENERATOR_SUBJECT
     from .fields import reference_fields
     from .train import predict
 
     if split.n == 0:
-        return None, None
-    sub = split.take(np.arange(min(split.n, max_beats)))
+        return None, {}, None
+    sub = split.take(velocity_beat_indices(split.n, max_beats))
     at = {"r_over_a": np.asarray(VELOCITY_R_OVER_A), "z": z, "n_t": VELOCITY_N_T}
     pred = predict(model, meta, sub, fields_at=at)
     ref = reference_fields(sub.bp, sub.period, at["r_over_a"], at["z"], at["n_t"],
                            hemodynamics=sub.hemodynamics or None)
-    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"]), {"pred": pred["u_z"][0],
-                                                          "ref": ref["u_z"][0], "z": z}
+    gen = np.asarray(sub.subject) == GENERATOR_SUBJECT
+    by_source = {name: velocity_rmse_cm_s(pred["u_z"][m], ref["u_z"][m])
+                 for name, m in (("real", ~gen), ("generator", gen)) if m.any()}
+    by_source["beats"] = int(sub.n)
+    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"]), by_source, \
+        {"pred": pred["u_z"][0], "ref": ref["u_z"][0], "z": z}
 
 
 def velocity_profile_figure(profile: dict, path, title: str = "") -> Path:
@@ -299,12 +318,13 @@ def _z_grid(meta: dict, model) -> np.ndarray:
 
 
 def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
-             velocity_beats: int = 64, baseline_config: dict | None = None,
+             velocity_beats: int | None = None, baseline_config: dict | None = None,
              log=print) -> dict:
     """Evaluate the model in ``model_dir`` (written by `spinn.train.train`) on the test split
     and test-exclusive subjects of ``data_path`` (one dataset file or a list); writes
     ``model_dir/metrics.json`` and the figures (in ``out_dir``, default ``model_dir``) and
-    returns the metrics.  ``velocity_beats``: test beats on the velocity grid;
+    returns the metrics.  ``velocity_beats``: beats of each split on the velocity grid (None:
+    all; N: N evenly spaced, `velocity_beat_indices`; 0: no velocity metric);
     ``baseline_config``: a config whose ``[baselines]`` table sets the baselines (default:
     that of the model's config, else `spinn.baselines.BASELINE_DEFAULTS`)."""
     from .baselines import fit_baselines
@@ -317,10 +337,10 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
     out_dir = Path(out_dir) if out_dir is not None else model_dir
     if not out_dir.is_dir():
         raise ValueError(f"out_dir = {str(out_dir)!r} does not exist")
-    if isinstance(velocity_beats, bool) or not isinstance(velocity_beats, int) \
-            or velocity_beats < 0:
+    if velocity_beats is not None and (isinstance(velocity_beats, bool) or not isinstance(
+            velocity_beats, int) or velocity_beats < 0):
         raise ValueError(f"velocity_beats = {velocity_beats!r} is outside the allowed range: "
-                         "integer >= 0")
+                         "None (all beats) or an integer >= 0")
     t0 = time.perf_counter()
     model, meta = load_model(model_dir)
     model.eval()
@@ -357,12 +377,14 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
                 preds[s][name] = b.predict(data, split)
     t1 = time.perf_counter()
     vel, profiles = {}, {}
-    if velocity_beats:
+    if velocity_beats != 0:
         z = _z_grid(meta, model)
         info["velocity_grid"] = {"r_over_a": list(VELOCITY_R_OVER_A), "z_m": z.tolist(),
-                                 "n_t": VELOCITY_N_T, "max_beats": velocity_beats}
+                                 "n_t": VELOCITY_N_T, "max_beats": velocity_beats,
+                                 "rmse_by_source_cm_s": {}}
         for s, split in splits.items():
-            vel[s], profiles[s] = _velocity(model, meta, split, velocity_beats, z)
+            vel[s], by_source, profiles[s] = _velocity(model, meta, split, velocity_beats, z)
+            info["velocity_grid"]["rmse_by_source_cm_s"][s] = by_source
     info["seconds"]["velocity"] = time.perf_counter() - t1
     metrics: dict = {}
     for s, split in splits.items():

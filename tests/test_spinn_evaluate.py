@@ -175,6 +175,8 @@ def test_evaluate_with_stand_in_model(tmp_path, monkeypatch):
             set(m["test_subjects"][name])
     assert m["spinn"]["sbp_mae"] == pytest.approx(2.0) and m["spinn"]["dbp_sd"] < 1e-9
     assert m["spinn"]["velocity_rmse_cm_s"] == pytest.approx(1.0, rel=1e-9)
+    by_source = m["info"]["velocity_grid"]["rmse_by_source_cm_s"]["test"]
+    assert by_source["beats"] == 4 and by_source["real"] == pytest.approx(1.0, rel=1e-9)
     assert m["linear"]["velocity_rmse_cm_s"] is None
     # the AF stand-in predicts the constant training mean: its SBP MAE is the mean |SBP - mean|
     ref = data.test.bp
@@ -184,3 +186,15 @@ def test_evaluate_with_stand_in_model(tmp_path, monkeypatch):
     assert len(m["info"]["test_exclusive_subjects"]) == 1
     for f in ("bland_altman.png", "error_histogram.png"):
         assert (model_dir / f).stat().st_size > 10_000
+
+
+def test_velocity_beats_are_spread_over_the_split():
+    """The velocity grid takes beats evenly spaced over a split (first and last included),
+    not its first beats (a split is ordered by record); None or more than n: all."""
+    from spinn.evaluate import velocity_beat_indices
+    idx = velocity_beat_indices(3441, 64)
+    assert idx.size == 64 and idx[0] == 0 and idx[-1] == 3440
+    assert np.all(np.abs(np.diff(idx) - 3440 / 63) <= 1)
+    assert np.array_equal(velocity_beat_indices(5, None), np.arange(5))
+    assert np.array_equal(velocity_beat_indices(5, 10), np.arange(5))
+    assert np.array_equal(velocity_beat_indices(5, 1), [0])
