@@ -28,32 +28,27 @@ def main(argv=None) -> int:
     ap.add_argument("--data", nargs="+", required=True)
     ap.add_argument("--beats", type=int, default=None)
     a = ap.parse_args(argv)
-    from spinn.data import GENERATOR_SUBJECT, load_spinn_data
-    from spinn.evaluate import (VELOCITY_N_T, VELOCITY_R_OVER_A, _z_grid, use_scales,
-                                velocity_beat_indices, velocity_rmse_cm_s)
+    from spinn.data import load_spinn_data
+    from spinn.evaluate import (_z_grid, generator_beats, use_scales, velocity_grid_fields,
+                                velocity_rmse_cm_s)
     from spinn.fields import reference_fields
-    from spinn.train import load_model, predict
+    from spinn.train import load_model
 
     model, meta = load_model(a.model)
     saved = meta["scales"]
     data = load_spinn_data(a.data, {"data": saved["data_config"]}, seed=saved["seed"])
     data = use_scales(data, saved)
-    at = {"r_over_a": np.asarray(VELOCITY_R_OVER_A), "z": _z_grid(meta, model),
-          "n_t": VELOCITY_N_T}
+    z = _z_grid(meta, model)
     print(f"{'split':14s} {'source':10s} {'beats':>6s} {'spinn':>7s} {'forward(own BP)':>16s} "
           f"{'spinn vs forward(own BP)':>25s}")
     for name in ("test", "test_subjects"):
         split = getattr(data, name)
         if split.n == 0:
             continue
-        sub = split.take(velocity_beat_indices(split.n, a.beats))
-        pred = predict(model, meta, sub, fields_at=at)
-        hemo = sub.hemodynamics or None
-        true = reference_fields(sub.bp, sub.period, at["r_over_a"], at["z"], at["n_t"],
-                                hemodynamics=hemo)["u_z"]
+        sub, at, pred, true = velocity_grid_fields(model, meta, split, a.beats, z)
         own = reference_fields(pred["bp"], sub.period, at["r_over_a"], at["z"], at["n_t"],
-                               hemodynamics=hemo)["u_z"]
-        gen = np.asarray(sub.subject) == GENERATOR_SUBJECT
+                               hemodynamics=sub.hemodynamics or None)["u_z"]
+        gen = generator_beats(sub)
         for source, m in (("all", np.ones(sub.n, bool)), ("real", ~gen), ("generator", gen)):
             if not m.any():
                 continue

@@ -247,26 +247,40 @@ def velocity_beat_indices(n: int, max_beats: int | None) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n - 1, max_beats)).astype(int))
 
 
-def _velocity(model, meta, split: BeatSplit, max_beats: int | None, z: np.ndarray):
-    """(u_z RMSE in cm/s or None, the RMSE of the real and of the generator beats among
-    them, the first beat's predicted and reference u_z on the grid)."""
-    from .data import GENERATOR_SUBJECT
+def velocity_grid_fields(model, meta, split: BeatSplit, max_beats: int | None,
+                         z: np.ndarray) -> tuple[BeatSplit, dict, dict, np.ndarray]:
+    """The beats of ``split`` on the velocity grid (`velocity_beat_indices`), the grid
+    (``r_over_a``, ``z`` m, ``n_t``), the sPINN's prediction there (`spinn.train.predict`:
+    ``bp``, ``p``, ``u_z``, ``u_r``) and the forward model's u_z (m/s) for the true beats."""
     from .fields import reference_fields
     from .train import predict
 
-    if split.n == 0:
-        return None, {}, None
     sub = split.take(velocity_beat_indices(split.n, max_beats))
     at = {"r_over_a": np.asarray(VELOCITY_R_OVER_A), "z": z, "n_t": VELOCITY_N_T}
     pred = predict(model, meta, sub, fields_at=at)
     ref = reference_fields(sub.bp, sub.period, at["r_over_a"], at["z"], at["n_t"],
                            hemodynamics=sub.hemodynamics or None)
-    gen = np.asarray(sub.subject) == GENERATOR_SUBJECT
-    by_source = {name: velocity_rmse_cm_s(pred["u_z"][m], ref["u_z"][m])
+    return sub, at, pred, ref["u_z"]
+
+
+def generator_beats(split: BeatSplit) -> np.ndarray:
+    """(n,) bool: the beats of the synthetic generator (`spinn.data.GENERATOR_SUBJECT`)."""
+    from .data import GENERATOR_SUBJECT
+    return np.asarray(split.subject) == GENERATOR_SUBJECT
+
+
+def _velocity(model, meta, split: BeatSplit, max_beats: int | None, z: np.ndarray):
+    """(u_z RMSE in cm/s or None, the RMSE of the real and of the generator beats among
+    them, the first beat's predicted and reference u_z on the grid)."""
+    if split.n == 0:
+        return None, {}, None
+    sub, _, pred, ref = velocity_grid_fields(model, meta, split, max_beats, z)
+    gen = generator_beats(sub)
+    by_source = {name: velocity_rmse_cm_s(pred["u_z"][m], ref[m])
                  for name, m in (("real", ~gen), ("generator", gen)) if m.any()}
     by_source["beats"] = int(sub.n)
-    return velocity_rmse_cm_s(pred["u_z"], ref["u_z"]), by_source, \
-        {"pred": pred["u_z"][0], "ref": ref["u_z"][0], "z": z}
+    return velocity_rmse_cm_s(pred["u_z"], ref), by_source, \
+        {"pred": pred["u_z"][0], "ref": ref[0], "z": z}
 
 
 def velocity_profile_figure(profile: dict, path, title: str = "") -> Path:

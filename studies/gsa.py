@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -517,11 +518,9 @@ def write_gsa(kind: str, samples: int, out_dir, data_dir=None, seed: int = 0,
         plot_local(local, "resistance", paths["local_png"])
     write_atomically(paths["provenance"],
                      lambda tmp: Path(tmp).write_text(json.dumps(info, indent=1, default=str)))
-    import shutil
     shutil.rmtree(info["checkpoint_dir"], ignore_errors=True)
     try:
         (out / "checkpoint").rmdir()             # only if no other run's blocks are left
     except OSError:
         pass
     return paths
-

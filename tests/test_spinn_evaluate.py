@@ -153,9 +153,12 @@ def test_evaluate_with_stand_in_model(tmp_path, monkeypatch):
     (model_dir / "model.json").write_text(json.dumps({"config": config,
                                                       "scales": data.scales}))
 
+    on_grid = []                          # the beats each velocity-grid call was given
+
     def predict(model, meta, split, fields_at=None):
         out = {"bp": split.bp + 2 * MMHG}
         if fields_at:
+            on_grid.append(split.bp)
             ref = reference_fields(split.bp, split.period, fields_at["r_over_a"],
                                    fields_at["z"], fields_at["n_t"])
             out["u_z"] = ref["u_z"] + 0.01
@@ -177,6 +180,9 @@ def test_evaluate_with_stand_in_model(tmp_path, monkeypatch):
     assert m["spinn"]["velocity_rmse_cm_s"] == pytest.approx(1.0, rel=1e-9)
     by_source = m["info"]["velocity_grid"]["rmse_by_source_cm_s"]["test"]
     assert by_source["beats"] == 4 and by_source["real"] == pytest.approx(1.0, rel=1e-9)
+    n = data.test.n
+    assert n > 4 and np.array_equal(on_grid[0], data.test.bp[[0, round((n - 1) / 3),
+                                                             round(2 * (n - 1) / 3), n - 1]])
     assert m["linear"]["velocity_rmse_cm_s"] is None
     # the AF stand-in predicts the constant training mean: its SBP MAE is the mean |SBP - mean|
     ref = data.test.bp
