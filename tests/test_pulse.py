@@ -105,6 +105,22 @@ def test_outputs_have_promised_fields_and_rerun_reuses(cli_run, capsys):
     assert time.perf_counter() - t0 < 30                      # no meshing, no solving
 
 
+def test_layered_skin_with_contact_runs_and_reruns(tiny, tmp_path, capsys):
+    """The complex admittivity of a skin model is part of the surrogate's stored point
+    (a layered-skin run once failed making its key); a rerun reuses it."""
+    preset, _ = tiny
+    argv = ["pulse", "--phantom", preset, "--order", "1", "--source", "generator", "--n",
+            "4", "--resolution", RESOLUTION, "--degrees", "1,1", "--checks", "1",
+            "--skin", "layered", "--contact", "rosell1988", "--out", str(tmp_path),
+            "--quiet"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "points: 1 computed, 0 reused"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["baseline_R_ohm"] > 0 and summary["p2p_R_mohm_mean"] > 0
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "points: 0 computed, 1 reused"
+
+
 def test_beats_drive_the_phantom_radius():
     d = pulse_beats("generator", 4, 1.2e-3, seed=1)
     assert d["radius"].shape == d["sigma_blood"].shape == d["pressure"].shape

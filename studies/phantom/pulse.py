@@ -94,6 +94,7 @@ class PhantomFem:
         self.r0 = float(anatomy.artery(sweeps.ARTERY).radius)
         phantom.admittivities(self.frequency, self.overrides)      # checks names, ranges
         self._systems: dict = {}
+        self._sizes: dict | None = None
         self.solves = {"morphs": 0, "full_solves": 0, "seconds": 0.0}
 
     def system(self, radius: float):
@@ -113,6 +114,7 @@ class PhantomFem:
             self._systems[key] = ConfigurationSystem(
                 mesh, self.config, self.order, contact_impedance=self.contact_impedance,
                 own_terms=(self.artery_region,))
+            self._sizes = {"dofs": self._systems[key].dofs, "tets": self._systems[key].tets}
             while len(self._systems) > 2:
                 self._systems.pop(next(iter(self._systems)))
         return self._systems[key]
@@ -151,8 +153,9 @@ class PhantomFem:
 
     @property
     def info(self) -> dict:
-        cs = self.system(self.r0)
-        return {"dofs": cs.dofs, "tets": cs.tets, "order": self.order,
+        if self._sizes is None:          # the sizes of any system built (one topology)
+            self.system(self.r0)
+        return {**self._sizes, "order": self.order,
                 "mesh_hash": self.phantom.info.get("mesh_hash"),
                 "min_quality": self.phantom.info.get("min_quality"),
                 "artery_region": self.artery_region, "r0_m": self.r0}
@@ -402,13 +405,25 @@ def surrogate_point(inputs: PulseInputs, radius_range, sigma_range) -> dict:
             "montage": MONTAGE, "config": inputs.config, "frequency": c(inputs.frequency),
             "order": int(inputs.order), "resolution": str(inputs.resolution),
             "skin": inputs.skin, "contact": inputs.contact,
-            "overrides": {k: c(v) for k, v in sorted(overrides.items())},
+            "overrides": {k: _canonical_value(v) for k, v in sorted(overrides.items())},
             "contact_impedance": None if contact is None else
-            {k: [c(complex(v).real), c(complex(v).imag)] for k, v in sorted(contact.items())},
+            {k: _canonical_complex(v) for k, v in sorted(contact.items())},
             "radius_range": [c(v) for v in radius_range],
             "sigma_range": [c(v) for v in sigma_range],
             "degrees": list(inputs.degrees), "n_checks": int(inputs.n_checks),
             "check_seed": int(inputs.seed)}
+
+
+def _canonical_complex(value) -> list[float]:
+    from studies.sweeps import study as sweeps
+    z = complex(value)
+    return [sweeps.canonical(z.real), sweeps.canonical(z.imag)]
+
+
+def _canonical_value(value):
+    """A real admittivity as a canonical float, a complex one as [re, im] (JSON keys)."""
+    from studies.sweeps import study as sweeps
+    return _canonical_complex(value) if isinstance(value, complex) else sweeps.canonical(value)
 
 
 def check_points(radius_range, sigma_range, n: int, seed: int) -> np.ndarray:
@@ -465,7 +480,9 @@ def compute_surrogate(task, store_root: str, log=None) -> None:
         contact = point["contact_impedance"]
         store.put(point, fit_surrogate(
             presets.load(point["phantom"]), point["montage"], point["resolution"],
-            point["config"], point["frequency"], point["order"], point["overrides"],
+            point["config"], point["frequency"], point["order"],
+            {k: complex(*v) if isinstance(v, list) else v
+             for k, v in point["overrides"].items()},
             None if contact is None else {k: complex(*v) for k, v in contact.items()},
             point["radius_range"], point["sigma_range"], point["degrees"],
             point["n_checks"], point["check_seed"], log))
