@@ -41,6 +41,10 @@ from .tissues import admittivity
 
 SKIN_MODELS = ("dry", "layered")
 CONTACT_MODELS = ("none", "rosell1988")
+#: the skin and contact model of the studies that compare with the paper's measured wrists
+#: (``wrist-bioz pulse`` and ``cohort``): chosen from the literature, the closest of those to
+#: the measurements (docs/measured.md, "Which model")
+MEASURED_SKIN, MEASURED_CONTACT = "layered", "rosell1988"
 
 #: stratum corneum thickness (m), volar forearm, confocal Raman (Egawa et al. 2007)
 STRATUM_CORNEUM_THICKNESS = 22.6e-6

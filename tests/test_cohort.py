@@ -83,12 +83,14 @@ def test_a_refused_draw_is_redrawn(monkeypatch):
 
 def test_points_hold_what_the_result_depends_on(cohort):
     a, = plan_cohort(cohort[:1], CohortOptions(n=1))
-    b, = plan_cohort(cohort[:1], CohortOptions(n=1, skin="layered"))
+    b, = plan_cohort(cohort[:1], CohortOptions(n=1, skin="dry", contact="none"))
+    c, = plan_cohort(cohort[:1], CohortOptions(n=1, checks=2))
     point = a.points[0]
     for key in ("member", "anatomy_digest", "preset_digest", "resolution", "skin", "contact",
-                "frequency", "config", "order", "source", "n_beats", "beat_seed"):
+                "frequency", "config", "order", "source", "n_beats", "beat_seed", "n_checks"):
         assert key in point, key
-    assert a.key == "member-000" and point != b.points[0]
+    assert a.key == "member-000" and point != b.points[0] and point != c.points[0]
+    assert (point["skin"], point["contact"]) == ("layered", "rosell1988")    # the default
 
 
 def test_run_writes_the_promised_files_and_a_rerun_reuses_every_member(tmp_path, capsys,
@@ -134,6 +136,7 @@ def test_run_cohort_api_with_a_larger_n_reuses_the_smaller(tmp_path):
     (["--skin", "oily"], ["skin = 'oily'", "dry", "layered"]),
     (["--contact", "nan"], ["contact", "real part >= 0"]),
     (["--contact", "-0.02"], ["contact", "real part >= 0"]),
+    (["--checks", "0"], ["checks = 0", "1 to 50"]),
     (["--beats", "0"], ["beats"]),
     (["--resolution", "coarse"], ["resolution"]),
     (["--n", "100000"], ["--n", "--force"]),

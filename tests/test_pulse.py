@@ -42,7 +42,7 @@ def cli_run(tiny, tmp_path_factory):
     out = tmp_path_factory.mktemp("pulse-out")
     argv = ["pulse", "--phantom", preset, "--order", "1", "--source", "generator", "--n",
             "6", "--resolution", RESOLUTION, "--degrees", "1,1", "--checks", "1",
-            "--out", str(out), "--quiet"]
+            "--skin", "dry", "--contact", "none", "--out", str(out), "--quiet"]
     return out, argv
 
 
@@ -57,7 +57,8 @@ def test_surrogate_interpolates_fem_at_nodes_and_states_error(tiny, cli_run, cap
     fem = PhantomFem(phantom, "a", 50e3, order=1)
     s = summary["surrogate"]
     assert summary["mesh"]["mesh_hash"] == phantom.info["mesh_hash"]      # the same mesh
-    inputs = PulseInputs(preset_path(argv), order=1, source="generator", n=6,
+    inputs = PulseInputs(preset_path(argv), order=1, source="generator", n=6, skin="dry",
+                         contact="none",
                          resolution=RESOLUTION, degrees=(1, 1), n_checks=1)
     point = surrogate_point(inputs, s["radius_range_m"], s["sigma_range_S_m"])
     sur = PhantomSurrogate.from_record(PointStore(out / "store").get(point_key(point))["result"])

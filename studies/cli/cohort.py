@@ -22,7 +22,8 @@ def _options(args):
     resolution = args.resolution or ("quick" if args.quick else "default")
     return CohortOptions(n=args.n, seed=args.seed, skin=args.skin, contact=args.contact,
                          resolution=resolution, frequency=args.frequency, config=args.config,
-                         order=args.order, source=args.source, beats=args.beats, spec=spec)
+                         order=args.order, source=args.source, beats=args.beats,
+                         checks=args.checks, spec=spec)
 
 
 def _cmd_cohort(args) -> int:
@@ -56,18 +57,21 @@ def _cmd_cohort(args) -> int:
 
 def add_commands(sub) -> None:
     """Register ``cohort`` on ``sub`` (argparse subparsers)."""
-    from phantoms.skin import CONTACT_MODELS, SKIN_MODELS
-    from studies.cohort.study import SOURCES
+    from phantoms.skin import CONTACT_MODELS, MEASURED_CONTACT, MEASURED_SKIN, SKIN_MODELS
+    from studies.cohort.study import N_MEMBER_CHECKS, SOURCES
 
     p = sub.add_parser("cohort", help="virtual cohort drawn from the paper's Group 1 tables "
                                       "against the measured R distributions (resumable)")
     p.add_argument("--n", type=int, default=40, help="members (default 40)")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    p.add_argument("--skin", default="dry", help=f"skin model: {', '.join(SKIN_MODELS)} "
-                                                 "(default dry)")
-    p.add_argument("--contact", default="none",
+    p.add_argument("--skin", default=MEASURED_SKIN,
+                   help=f"skin model: {', '.join(SKIN_MODELS)} (default {MEASURED_SKIN})")
+    p.add_argument("--contact", default=MEASURED_CONTACT,
                    help=f"contact model: {', '.join(CONTACT_MODELS)} or a complex z_c in "
-                        "ohm m^2, e.g. 0.02-0.005j (default none)")
+                        f"ohm m^2, e.g. 0.02-0.005j (default {MEASURED_CONTACT})")
+    p.add_argument("--checks", type=int, default=N_MEMBER_CHECKS,
+                   help="direct FEM points per member that state its surrogate's error "
+                        f"(default {N_MEMBER_CHECKS})")
     p.add_argument("--distributions", default=None, metavar="FILE",
                    help="TOML of distributions replacing the tables' ([female.bmi] mean, sd, "
                         "min, max; within the table's range)")

@@ -64,7 +64,7 @@ def _cmd_pulse(args) -> int:
 def add_commands(sub) -> None:
     """Register ``pulse`` on ``sub`` (argparse subparsers)."""
     from phantoms import presets
-    from phantoms.skin import CONTACT_MODELS, SKIN_MODELS
+    from phantoms.skin import CONTACT_MODELS, MEASURED_CONTACT, MEASURED_SKIN, SKIN_MODELS
     from studies.phantom.pulse import DEGREES, N_CHECKS, SOURCES
 
     p = sub.add_parser("pulse", help="the heartbeat on a phantom: BP beats -> R(t), X(t) of "
@@ -80,10 +80,11 @@ def add_commands(sub) -> None:
     p.add_argument("--n", type=int, default=200, help="number of beats (default 200)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the beat draw and of the surrogate's check points")
-    p.add_argument("--skin", default="dry", help=f"skin model: {', '.join(SKIN_MODELS)}")
-    p.add_argument("--contact", default="none",
+    p.add_argument("--skin", default=MEASURED_SKIN,
+                   help=f"skin model: {', '.join(SKIN_MODELS)} (default {MEASURED_SKIN})")
+    p.add_argument("--contact", default=MEASURED_CONTACT,
                    help=f"electrode contact model: {', '.join(CONTACT_MODELS)} or a "
-                        "complex z_c in ohm m^2 (e.g. 0.02-0.005j)")
+                        f"complex z_c in ohm m^2 (e.g. 0.02-0.005j; default {MEASURED_CONTACT})")
     p.add_argument("--degrees", default=",".join(str(d) for d in DEGREES),
                    help="Chebyshev degrees of the surrogate in radius,conductivity (default "
                         "2,2: 3 x 3 FEM nodes)")

@@ -16,7 +16,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-from phantoms.skin import SkinSetup, contact_text
+from phantoms.skin import MEASURED_CONTACT, MEASURED_SKIN, SkinSetup, contact_text
 from studies.cohort.sampling import CohortSpec, Member, check_n, check_seed, member_anatomy
 from studies.runner import PointStore, Task, point_key
 
@@ -30,6 +30,10 @@ SECONDS_PER_MEMBER = {"quick": 30.0, "default": 90.0, "fine": 900.0}
 #: members' p2p below this (mohm) sit under the measurement pipeline's beat rejection floor
 #: (beats with peak-to-peak R < 7 mohm or > 1 ohm are rejected, paper L1582-1606)
 P2P_FLOOR_MOHM = 7.0
+#: direct FEM checks of each member's surrogate (the surrogate's error over its box is
+#: measured on the presets with 10 points each: docs/measured.md); at most `MAX_CHECKS`
+N_MEMBER_CHECKS = 1
+MAX_CHECKS = 50
 
 
 @dataclass(frozen=True)
@@ -39,14 +43,15 @@ class CohortOptions:
     from ``source``; ``seed``: the cohort's draws (members and their beats)."""
     n: int = 40
     seed: int = 0
-    skin: str = "dry"
-    contact: str | complex = "none"
+    skin: str = MEASURED_SKIN
+    contact: str | complex = MEASURED_CONTACT
     resolution: str = "default"
     frequency: float = 50e3
     config: str = "a"
     order: int = 2
     source: str = "abp"
     beats: int = 200
+    checks: int = N_MEMBER_CHECKS
     spec: CohortSpec = dataclasses.field(default_factory=CohortSpec)
 
     def __post_init__(self):
@@ -61,6 +66,9 @@ class CohortOptions:
         b = self.beats
         if isinstance(b, bool) or not isinstance(b, int) or not 1 <= b <= MAX_BEATS:
             raise ValueError(f"beats = {b!r}: allowed an integer from 1 to {MAX_BEATS}")
+        c = self.checks
+        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= MAX_CHECKS:
+            raise ValueError(f"checks = {c!r}: allowed an integer from 1 to {MAX_CHECKS}")
         if isinstance(self.order, bool) or self.order not in (1, 2):
             raise ValueError(f"order = {self.order!r}: allowed 1 or 2")
         f = self.frequency
@@ -107,6 +115,7 @@ def member_point(member: Member, options: CohortOptions, anatomy=None) -> dict:
             "order": int(options.order), "resolution": options.resolution,
             "skin": options.skin, "contact": contact_text(options.contact),
             "source": options.source, "n_beats": int(options.beats),
+            "n_checks": int(options.checks),
             "beat_seed": beat_seed(options.seed, member.index)}
 
 
@@ -131,7 +140,7 @@ def phantom_pulse_result(anatomy, point: dict) -> dict:
                          resolution=point["resolution"], skin=point["skin"],
                          contact=SkinSetup(point["skin"], contact).contact,
                          source=point["source"], n_beats=point["n_beats"],
-                         seed=point["beat_seed"])
+                         seed=point["beat_seed"], n_checks=point["n_checks"])
 
 
 #: what a member's stored result must hold

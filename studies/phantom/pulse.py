@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from analytic import chebyshev
-from phantoms.skin import SkinSetup, contact_text
+from phantoms.skin import MEASURED_CONTACT, MEASURED_SKIN, SkinSetup, contact_text
 
 #: version of how a surrogate is computed: part of its store key
 METHOD_VERSION = 1
@@ -267,8 +267,10 @@ def check_errors(points, z_fem, z_sur, scale: float | None = None) -> dict:
     if scale is not None:
         if not (math.isfinite(scale) and scale > 0):
             raise ValueError(f"scale = {scale!r} ohm: allowed range > 0")
-        out["max_rel_error"] = float(max(out["error_R_ohm"], default=0.0) / scale)
-        out["max_rel_error_X"] = float(max(out["error_X_ohm"], default=0.0) / scale)
+        # no check points: no stated error (NaN), not a zero one
+        nan = float("nan")
+        out["max_rel_error"] = float(max(out["error_R_ohm"], default=nan) / scale)
+        out["max_rel_error_X"] = float(max(out["error_X_ohm"], default=nan) / scale)
     return out
 
 
@@ -311,8 +313,8 @@ class PulseInputs:
     n: int = 200
     resolution: str = "default"
     seed: int = 0
-    skin: str = "dry"
-    contact: str = "none"
+    skin: str = MEASURED_SKIN
+    contact: str = MEASURED_CONTACT
     degrees: tuple = DEGREES
     n_checks: int = N_CHECKS
     data_dir: str | None = None
@@ -490,7 +492,8 @@ def compute_surrogate(task, store_root: str, log=None) -> None:
 
 def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
                   frequency: float = 50e3, order: int = 2, resolution: str = "default",
-                  skin: str = "dry", contact="none", source: str = "abp", n_beats: int = 200,
+                  skin: str = MEASURED_SKIN, contact=MEASURED_CONTACT, source: str = "abp",
+                  n_beats: int = 200,
                   seed: int = 0, data_dir=None, degrees=DEGREES, n_checks: int = N_CHECKS,
                   log=None) -> dict:
     """The heartbeat on one anatomy (a `phantoms.anatomy.WristAnatomy`, e.g. a cohort
@@ -511,9 +514,12 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
     stats = beat_statistics(z, drive["pressure"])
     checks = res["checks"]
     scale = stats["p2p_R_mohm_mean"] * 1e-3
-    worst = max(checks["error_R_ohm"], default=0.0)
-    return {**stats, "surrogate_max_rel_error": float(worst / scale) if scale > 0 else
-            float("nan"), "tets": res.get("tetrahedra"), "dofs": res.get("dofs"),
+    error = float("nan") if not scale > 0 else check_errors(
+        np.column_stack([checks["radius"], checks["sigma"]]).reshape(-1, 2),
+        np.array(checks["R_fem"]) + 1j * np.array(checks["X_fem"]),
+        np.array(checks["R_sur"]) + 1j * np.array(checks["X_sur"]), scale)["max_rel_error"]
+    return {**stats, "surrogate_max_rel_error": error,
+            "tets": res.get("tetrahedra"), "dofs": res.get("dofs"),
             "mesh_s": res.get("mesh_s"), "grid_s": res.get("grid_s"),
             "check_s": res.get("check_s"), "cpu_s": res.get("cpu_s")}
 
