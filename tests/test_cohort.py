@@ -176,3 +176,35 @@ def test_overrides_within_range_change_the_draws():
         "mean": 15.5, "sd": 0.0}}})
     women = [m for m in sample_cohort(6, 3, spec) if m.sex == "female"]
     assert women and all(m.wrist_circumference == pytest.approx(0.155) for m in women)
+
+
+def test_sensitivity_moves_one_parameter_per_case_on_the_same_beats(tmp_path):
+    """`studies.cohort.sensitivity`: each case differs from the nominal member in its group's
+    fields alone (one SD, or the watch offset), all on member 0's beats; the rows' changes
+    are against the nominal case (the fake compute's closed form gives the signs)."""
+    from studies.cohort import sensitivity
+    from studies.runner import run_tasks
+    cases = sensitivity.sensitivity_cases("female")
+    base = cases[0][1]
+    dist = sensitivity.distributions("female")
+    for case, member, offset in cases[1:]:
+        changed = {f for f in sensitivity.GROUPS.get(case, ())
+                   if getattr(member, f) != getattr(base, f)}
+        assert changed == set(sensitivity.GROUPS.get(case, ())), case
+        for f in changed:
+            assert getattr(member, f) == pytest.approx(
+                min(dist[f].mean + dist[f].sd, dist[f].high))
+        assert (offset > 0) == (case == "watch_offset")
+    tasks = sensitivity.plan_sensitivity(cases, CohortOptions(n=1, resolution="quick"))
+    points = [t.points[0] for t in tasks]
+    assert len({json.dumps(p, sort_keys=True) for p in points}) == len(cases)
+    assert {p["beat_seed"] for p in points} == {points[0]["beat_seed"]}
+    assert points[-1]["montage_offset"] == sensitivity.WATCH_OFFSET
+    assert "montage_offset" not in points[0]
+    summary = run_tasks(tasks, fake_cohort_compute, tmp_path, workers=1, progress=False)
+    assert summary.failed == 0
+    rows = {r["case"]: r for r in sensitivity.sensitivity_rows(cases, tasks, tmp_path)}
+    assert rows["nominal"]["d_R_ohm"] == 0
+    assert rows["dermis_thickness"]["d_R_ohm"] > 0        # fake: R grows with the skin
+    assert rows["radial_depth"]["d_p2p_R_mohm"] < 0       # fake: p2p falls with depth
+    assert rows["radial_diameters"]["d_p2p_R_mohm"] > 0

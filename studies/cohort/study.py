@@ -140,7 +140,8 @@ def phantom_pulse_result(anatomy, point: dict) -> dict:
                          resolution=point["resolution"], skin=point["skin"],
                          contact=SkinSetup(point["skin"], contact).contact,
                          source=point["source"], n_beats=point["n_beats"],
-                         seed=point["beat_seed"], n_checks=point["n_checks"])
+                         seed=point["beat_seed"], n_checks=point["n_checks"],
+                         montage_offset=point.get("montage_offset", 0.0))
 
 
 #: what a member's stored result must hold

@@ -440,8 +440,9 @@ def check_points(radius_range, sigma_range, n: int, seed: int) -> np.ndarray:
 def fit_surrogate(anatomy, montage: str, resolution: str, config: str, frequency: float,
                   order: int, overrides: dict, contact: dict | None, radius_range, sigma_range,
                   degrees, n_checks: int, check_seed: int, log=None) -> dict:
-    """Mesh ``anatomy`` with ``montage``, fit its surrogate on the box and solve the direct
-    checks: the stored record ({surrogate record, checks, mesh and cost numbers})."""
+    """Mesh ``anatomy`` with ``montage`` (a name, or a built `phantoms.montage.Montage`), fit
+    its surrogate on the box and solve the direct checks: the stored record ({surrogate
+    record, checks, mesh and cost numbers})."""
     from phantoms import montage as montages
     from studies.sweeps import study as sweeps
     from studies.sweeps.compute import build_phantom
@@ -451,7 +452,9 @@ def fit_surrogate(anatomy, montage: str, resolution: str, config: str, frequency
         from contextlib import nullcontext as threadpool_limits
     c0, t0 = time.process_time(), time.perf_counter()
     with threadpool_limits(1):
-        phantom = build_phantom(anatomy, montages.montage(montage, anatomy),
+        layout = montage if isinstance(montage, montages.Montage) else montages.montage(
+            montage, anatomy)
+        phantom = build_phantom(anatomy, layout,
                                 sweeps.mesh_resolution(resolution))
         mesh_s = time.perf_counter() - t0
         if log is not None:
@@ -495,19 +498,21 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
                   skin: str = MEASURED_SKIN, contact=MEASURED_CONTACT, source: str = "abp",
                   n_beats: int = 200,
                   seed: int = 0, data_dir=None, degrees=DEGREES, n_checks: int = N_CHECKS,
-                  log=None) -> dict:
+                  montage_offset: float = 0.0, log=None) -> dict:
     """The heartbeat on one anatomy (a `phantoms.anatomy.WristAnatomy`, e.g. a cohort
     member): its surrogate fitted and checked, driven by ``n_beats`` beats; the
-    `beat_statistics` plus ``surrogate_max_rel_error``, ``tets`` and the cost numbers."""
+    `beat_statistics` plus ``surrogate_max_rel_error``, ``tets`` and the cost numbers.
+    ``montage_offset`` (m): the watch moved off the radial artery, around the wrist."""
     from phantoms import montage as montages
     from studies.sweeps import study as sweeps
-    layout = montages.montage(montage_name, anatomy)
+    options = {"offset": float(montage_offset)} if montage_offset else {}
+    layout = montages.montage(montage_name, anatomy, **options)
     overrides, contact_impedance = skin_materials(skin, contact, frequency,
                                                   [e.name for e in layout.electrodes])
     r0 = float(anatomy.artery(sweeps.ARTERY).radius)
     drive = pulse_beats(source, n_beats, r0, seed, data_dir)
     radius_range, sigma_range = surrogate_box(drive["radius"], drive["sigma_blood"], r0)
-    res = fit_surrogate(anatomy, montage_name, resolution, config, frequency, order,
+    res = fit_surrogate(anatomy, layout, resolution, config, frequency, order,
                         overrides, contact_impedance, radius_range, sigma_range, degrees,
                         n_checks, seed, log)
     z = PhantomSurrogate.from_record(res)(drive["radius"], drive["sigma_blood"])
