@@ -92,6 +92,10 @@ def test_outputs_have_promised_fields_and_rerun_reuses(cli_run, capsys):
     assert summary["element_order"] == 1 and summary["mesh"]["tetrahedra"] > 0
     assert summary["p2p_R_mohm_mean"] > 0 and summary["baseline_R_ohm"] > 0
     assert summary["baseline_X_ohm"] < 0                     # capacitive
+    # the pulse's two drivers, each alone: both lower R as they rise, so they add up
+    parts = summary["p2p_R_mohm_radius_only"], summary["p2p_R_mohm_sigma_only"]
+    assert min(parts) > 0
+    assert sum(parts) == pytest.approx(summary["p2p_R_mohm_mean"], rel=0.15)
     with xr.open_dataset(out / "pulse.nc") as ds:
         for v in ("R", "X", "radius", "sigma_blood", "bp"):
             assert ds[v].dims == ("beat", "phase"), v

@@ -38,7 +38,8 @@ EXTRA_COLUMNS = ("radial_centre_depth_mm", "radial_major_diameter_mm",
                  "radial_minor_diameter_mm", "ulnar_depth_mm", "ulnar_radius_mm",
                  "dermis_thickness_mm", "superficial_veins", "base_preset", "redraws")
 RESULT_COLUMNS = ("R_ohm", "X_ohm", "p2p_R_mohm", "p2p_R_mohm_sd", "p2p_X_mohm",
-                  "below_p2p_floor", "surrogate_max_rel_error", "tets")
+                  "below_p2p_floor", "surrogate_max_rel_error", "tets",
+                  "p2p_R_mohm_radius_only", "p2p_R_mohm_sigma_only")
 COLUMNS = PARAMETER_COLUMNS + EXTRA_COLUMNS + RESULT_COLUMNS
 
 
@@ -56,7 +57,9 @@ def rows(members, results: dict) -> list[dict]:
                    p2p_R_mohm_sd=g("p2p_R_mohm_sd"), p2p_X_mohm=g("p2p_X_mohm_mean"),
                    below_p2p_floor="" if math.isnan(p2p) else int(p2p < P2P_FLOOR_MOHM),
                    surrogate_max_rel_error=g("surrogate_max_rel_error"),
-                   tets=int(r["tets"]) if "tets" in r else "")
+                   tets=int(r["tets"]) if "tets" in r else "",
+                   p2p_R_mohm_radius_only=g("p2p_R_mohm_radius_only"),
+                   p2p_R_mohm_sigma_only=g("p2p_R_mohm_sigma_only"))
         out.append({k: row[k] for k in COLUMNS})
     return out
 
@@ -81,7 +84,11 @@ def _block(table: list[dict]) -> dict:
             "p2p_R_mohm_max": p["max"],
             "p2p_R_mohm_below_floor": sum(1 for t in table if t["below_p2p_floor"] == 1),
             "p2p_R_mohm_floored_mean": kept["mean"], "p2p_R_mohm_floored_sd": kept["sd"],
-            "p2p_R_mohm_floored_n": kept["n"]}
+            "p2p_R_mohm_floored_n": kept["n"],
+            "p2p_R_mohm_radius_only_mean": _stats(
+                t["p2p_R_mohm_radius_only"] for t in table)["mean"],
+            "p2p_R_mohm_sigma_only_mean": _stats(
+                t["p2p_R_mohm_sigma_only"] for t in table)["mean"]}
 
 
 def _within(sim, mean, sd):
@@ -113,7 +120,8 @@ def summary(table: list[dict], members, options) -> dict:
                       "contact": contact_text(options.contact),
                       "resolution": options.resolution, "frequency_hz": options.frequency,
                       "config": options.config, "order": options.order,
-                      "source": options.source, "beats_per_member": options.beats}
+                      "source": options.source, "beats_per_member": options.beats,
+                      "checks_per_member": options.checks}
     out["distributions"] = options.spec.record()
     out["version"] = package_version()
     return out

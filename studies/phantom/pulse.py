@@ -396,6 +396,17 @@ def beat_statistics(z: np.ndarray, pressure: np.ndarray) -> dict:
             "diastolic_X_var_ohm2": float(x[rows, np.argmin(pressure, axis=1)].var(ddof=ddof))}
 
 
+def pulse_components(surrogate, radius, sigma_blood) -> dict:
+    """Mean peak-to-peak R (mohm) of the beats with one driver held at each beat's mean: the
+    share of the pulse from the radius beat (``p2p_R_mohm_radius_only``) and from the blood
+    conductivity beat (``p2p_R_mohm_sigma_only``)."""
+    r, s = np.asarray(radius, float), np.asarray(sigma_blood, float)
+    hold = lambda a: np.broadcast_to(a.mean(axis=1, keepdims=True), a.shape)
+    p2p = lambda z: float(np.ptp(z.real, axis=1).mean() * 1e3)
+    return {"p2p_R_mohm_radius_only": p2p(surrogate(r, hold(s))),
+            "p2p_R_mohm_sigma_only": p2p(surrogate(hold(r), s))}
+
+
 # -- the stored surrogate --------------------------------------------------------------------
 def surrogate_point(inputs: PulseInputs, radius_range, sigma_range) -> dict:
     """The store point of a surrogate: everything its values depend on."""
@@ -515,8 +526,10 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
     res = fit_surrogate(anatomy, layout, resolution, config, frequency, order,
                         overrides, contact_impedance, radius_range, sigma_range, degrees,
                         n_checks, seed, log)
-    z = PhantomSurrogate.from_record(res)(drive["radius"], drive["sigma_blood"])
-    stats = beat_statistics(z, drive["pressure"])
+    sur = PhantomSurrogate.from_record(res)
+    z = sur(drive["radius"], drive["sigma_blood"])
+    stats = {**beat_statistics(z, drive["pressure"]),
+             **pulse_components(sur, drive["radius"], drive["sigma_blood"])}
     checks = res["checks"]
     scale = stats["p2p_R_mohm_mean"] * 1e-3
     error = float("nan") if not scale > 0 else check_errors(
@@ -589,7 +602,8 @@ def run_pulse(inputs: PulseInputs, out, store=None, progress: bool = False, log=
     sur = PhantomSurrogate.from_record(res)
     log("evaluating the beats")
     z = sur(drive["radius"], drive["sigma_blood"])
-    stats = beat_statistics(z, drive["pressure"])
+    stats = {**beat_statistics(z, drive["pressure"]),
+             **pulse_components(sur, drive["radius"], drive["sigma_blood"])}
     scale = stats["p2p_R_mohm_mean"] * 1e-3
     ch = res["checks"]
     checks = check_errors(np.column_stack([ch["radius"], ch["sigma"]]) if ch["radius"]
