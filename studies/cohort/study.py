@@ -158,7 +158,10 @@ def compute_member(task: Task, store_root: str) -> None:
         missing = [k for k in RESULT_KEYS if k not in out]
         if missing:
             raise RuntimeError(f"{task.key}: phantom_pulse returned no {missing}")
-        store.put(point, {k: _jsonable(v) for k, v in out.items() if _jsonable(v) is not None})
+        result = {k: _jsonable(v) for k, v in out.items() if _jsonable(v) is not None}
+        if "surrogate" in out:          # the member's Z(radius, sigma) grid, for its beats
+            result["surrogate"] = out["surrogate"]
+        store.put(point, result)
 
 
 def _jsonable(value):

@@ -512,7 +512,9 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
                   montage_offset: float = 0.0, log=None) -> dict:
     """The heartbeat on one anatomy (a `phantoms.anatomy.WristAnatomy`, e.g. a cohort
     member): its surrogate fitted and checked, driven by ``n_beats`` beats; the
-    `beat_statistics` plus ``surrogate_max_rel_error``, ``tets`` and the cost numbers.
+    `beat_statistics` plus ``surrogate_max_rel_error``, the ``surrogate``'s record (its
+    grid: Z of this anatomy at any radius and conductivity of its box), ``tets`` and the
+    cost numbers.
     ``montage_offset`` (m): the watch moved off the radial artery, around the wrist."""
     from phantoms import montage as montages
     from studies.sweeps import study as sweeps
@@ -536,7 +538,7 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
         np.column_stack([checks["radius"], checks["sigma"]]).reshape(-1, 2),
         np.array(checks["R_fem"]) + 1j * np.array(checks["X_fem"]),
         np.array(checks["R_sur"]) + 1j * np.array(checks["X_sur"]), scale)["max_rel_error"]
-    return {**stats, "surrogate_max_rel_error": error,
+    return {**stats, "surrogate_max_rel_error": error, "surrogate": sur.record(),
             "tets": res.get("tetrahedra"), "dofs": res.get("dofs"),
             "mesh_s": res.get("mesh_s"), "grid_s": res.get("grid_s"),
             "check_s": res.get("check_s"), "cpu_s": res.get("cpu_s")}
