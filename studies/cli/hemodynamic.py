@@ -1,10 +1,19 @@
 """``wrist-bioz gsa`` and ``wrist-bioz dataset``: hemodynamic sensitivity analyses and
-synthetic BP-resistance datasets (subcommands registered on the main parser)."""
+synthetic BP-resistance datasets (subcommands registered on the main parser).
+
+``dataset --forward analytic|phantom:P|cohort:DIR`` picks the forward model of the impedance
+(`studies.hemodynamic.dataset`): the analytic three-layer resistance (default, with
+``--artery-model``), or the FEM surrogate of a phantom preset (``--order``,
+``--resolution``/``--quick``, ``--store``) or of a finished cohort's members (``--store``:
+the cohort's store when not DIR/store), with ``--assign beat|subject``.  Each option that
+the chosen forward model does not take is an error, as is an unknown forward name or
+phantom, or a cohort folder without results: one line, before any beat or FEM.
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
-from studies.cli.common import add_force_option, print_paths
+from studies.cli.common import add_force_option, print_paths, stage_logger
 
 
 def _check_artery_model_flag(value) -> None:
@@ -37,12 +46,54 @@ def _cmd_gsa(args) -> int:
     return 0
 
 
+FORWARDS = "analytic, phantom:P (P a phantom preset or .toml file), cohort:DIR (a finished " \
+    "`wrist-bioz cohort` output folder)"
+
+
+def _not_with(args, forward: str, names) -> None:
+    given = [n for n in names if getattr(args, n.removeprefix("--").replace("-", "_"))
+             not in (None, False)]
+    if given:
+        raise ValueError(f"{given[0]} does not apply to --forward {forward} (it applies to "
+                         + ("--forward analytic" if given[0] == "--artery-model"
+                            else "--forward phantom:P") + ")")
+
+
+def impedance_model_from_args(args):
+    """The FEM forward model of ``--forward`` (None: analytic), validated before any work."""
+    text = str(args.forward)
+    kind, _, arg = text.partition(":")
+    fem_only = ("--store", "--assign", "--order", "--resolution", "--quick")
+    if text == "analytic":
+        _not_with(args, text, fem_only)
+        if args.artery_model is not None:
+            _check_artery_model_flag(args.artery_model)
+        return None
+    if kind == "phantom" and arg:
+        from studies.cli.phantom import resolution_from_args
+        from studies.phantom.forward import phantom_forward
+        from studies.sweeps.study import mesh_resolution
+        _not_with(args, text, ("--artery-model",))
+        resolution = resolution_from_args(args) if (args.resolution or args.quick) \
+            else "default"
+        mesh_resolution(resolution)
+        store = Path(args.store) if args.store else Path(args.out).parent / "store"
+        return phantom_forward(arg, store, source=args.source, order=args.order or 2,
+                               resolution=str(resolution), seed=args.seed,
+                               data_dir=args.data_dir)
+    if kind == "cohort" and arg:
+        from studies.cohort.forward import cohort_surrogates
+        _not_with(args, "cohort:DIR", ("--artery-model", "--order", "--resolution", "--quick"))
+        return cohort_surrogates(arg, args.store)
+    raise ValueError(f"--forward = {text!r} is not one of: {FORWARDS}")
+
+
 def _cmd_dataset(args) -> int:
     from studies.hemodynamic.dataset import BYTES_PER_BEAT, SECONDS_PER_BEAT, write_dataset
     from studies.io import check_output_file, check_size
 
-    _check_artery_model_flag(args.artery_model)
     check_output_file(args.out, "--out", (".nc",))
+    model = impedance_model_from_args(args)
     if args.figure is not None:
         check_output_file(args.figure, "--figure", (".png",))
     if args.n < 1:
@@ -53,20 +104,22 @@ def _cmd_dataset(args) -> int:
                           figure=None if args.figure is None else Path(args.figure),
                           progress=not args.quiet, bp_location=args.bp_location,
                           vary=None if args.vary is None else args.vary.split(","),
-                          artery_model=args.artery_model)
+                          artery_model=args.artery_model, impedance_model=model,
+                          assign=args.assign or "beat", log=stage_logger(args.quiet))
     print_paths(paths)
     return 0
 
 
-def _add_model_options(p) -> None:
+def _add_model_options(p, artery_default="paper") -> None:
     """--data-dir, --bp-location, --artery-model, --quiet: the beats and the forward model."""
     p.add_argument("--data-dir", default=None,
                    help="folder of WFDB ABP records (default ../shared/data/abp)")
     p.add_argument("--bp-location", default="local", choices=("local", "origin"),
                    help="where the beat is the pressure: at the watch (default, Supp. "
                         "Disc. 7.1.2) or at the radial origin 21 cm upstream")
-    p.add_argument("--artery-model", default="paper", metavar="paper|corrected",
-                   help=_ARTERY_HELP)
+    p.add_argument("--artery-model", default=artery_default, metavar="paper|corrected",
+                   help=_ARTERY_HELP + ("; with --forward analytic only" if artery_default
+                                        is None else ""))
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_force_option(p)
 
@@ -101,8 +154,32 @@ def add_commands(sub) -> None:
                     help="with --variability bio: comma-separated subset of radial_radius_base,"
                          "young_modulus,hematocrit,heart_rate,mean_wall_shear_stress,"
                          "fat_thickness,sigma_skin to draw (others nominal, period nominal "
-                         "unless heart_rate): the paper's one-parameter test sets")
+                         "unless heart_rate): the paper's one-parameter test sets (with an "
+                         "FEM --forward the anatomy fixes radial_radius_base, fat_thickness "
+                         "and sigma_skin)")
     ds.add_argument("--figure", default=None,
                     help="figure path (PNG; default: next to --out, same stem)")
-    _add_model_options(ds)
+    ds.add_argument("--forward", default="analytic", metavar="analytic|phantom:P|cohort:DIR",
+                    help="forward model of the impedance: 'analytic' (default: the "
+                         "three-layer resistance, no reactance), 'phantom:P' (the FEM "
+                         "surrogate of phantom preset P, fitted on the beats' radius and "
+                         "conductivity box or reused from --store) or 'cohort:DIR' (the "
+                         "stored surrogates of the members of the finished cohort in DIR; "
+                         "beats outside a member's box are dropped and counted); the FEM "
+                         "ones write reactance and anatomy too")
+    ds.add_argument("--assign", default=None, choices=("beat", "subject"),
+                    help="with an FEM --forward: deal beats to the anatomies round-robin "
+                         "per beat (default, seeded order) or per subject (all of a "
+                         "subject's beats on one anatomy)")
+    ds.add_argument("--store", default=None,
+                    help="with phantom:P the point store of its surrogates (default: store/ "
+                         "beside --out); with cohort:DIR the cohort's store (default DIR/store)")
+    ds.add_argument("--order", type=int, default=None, choices=(1, 2),
+                    help="with phantom:P: Lagrange element order of the FEM (default 2)")
+    ds.add_argument("--resolution", default=None,
+                    help="with phantom:P: mesh resolution, quick, default (default), fine or "
+                         "factors (docs/phantoms.md)")
+    ds.add_argument("--quick", action="store_true",
+                    help="with phantom:P: same as --resolution quick")
+    _add_model_options(ds, artery_default=None)
     ds.set_defaults(run=_cmd_dataset)

@@ -20,6 +20,32 @@ resistance at the same location as the BP; ``artery_model``, CLI ``--artery-mode
   source holds, beats are reused, each time with new parameters (the paper's five
   repetitions of its 100k beats); with ``'none'`` that would duplicate rows and is an error.
 
+**The forward model of the impedance** (``impedance_model``, CLI ``--forward``): ``None``
+(``analytic``, default) is the above: R(t) of the three-layer model, resistance only (the
+analytic model has conductivities only, so its datasets have no ``reactance``).  An FEM
+forward model (`studies.phantom.forward`: ``phantom:P``, one preset's surrogate, fitted or
+reused from a point store; ``studies.cohort.forward``: ``cohort:DIR``, the stored
+surrogates of a finished cohort's members) gives every beat the R(t) and X(t) of the FEM
+surrogate Z(radius, sigma_blood) of its anatomy: the beat goes through the same
+`BatchForward` as above with ``radial_radius_base`` = the anatomy's nominal radial artery
+radius (as `studies.phantom.pulse.pulse_beats` does), and its radius(t) and
+sigma_blood(t) through the anatomy's surrogate.  The dataset then holds ``reactance``
+(beat, phase) ohm beside ``resistance``, and ``anatomy`` (beat): the preset name or the
+cohort member id.  An anatomy fixes the radial artery's base radius and the FEM its SAT
+and skin, so ``radial_radius_base`` is the anatomy's (recorded per beat) and
+``fat_thickness`` and ``sigma_skin`` are neither drawn into the model nor recorded
+(``vary`` naming one of `ANATOMY_FIXED` is an error); the other bio parameters vary as
+above.  Beats are assigned to anatomies (``assign``, CLI ``--assign``): ``"beat"``
+(default) deals the beats round-robin over the anatomies in a seeded random order (sizes
+differ by at most one; one subject's beats spread over all anatomies, so a held-out
+anatomy differs from training in anatomy only), ``"subject"`` deals whole subjects (every
+beat of a subject on one anatomy, as a person has one wrist; subjects in a seeded random
+order, round-robin; the generator's beats, all of subject ``generator``, are dealt per
+beat).  Beats whose radius or conductivity leave their anatomy's surrogate box are dropped
+and counted (``attrs['counts']['skipped']['outside_surrogate_box']``): a phantom's box is
+fitted around all its beats, so none leave it; a cohort member's box is the one its
+cohort fitted.
+
 Quality: beats that are not finite, flat (max = min) or whose mean pressure is not arterial
 are skipped and counted (``attrs['counts']``, with the ABP loader's own per-rule counts);
 results are checked to be finite before anything is written.  Outputs: one NetCDF file
@@ -49,6 +75,10 @@ BYTES_PER_BEAT = 8e3
 SECONDS_PER_BEAT = 5e-3
 SOURCES = ("abp", "generator")
 VARIABILITIES = ("none", "bio")
+#: how beats are dealt to the anatomies of an FEM forward model (module docstring)
+ASSIGNMENTS = ("beat", "subject")
+#: parameters an anatomy (its nominal radial radius) and the FEM (its SAT and skin) fix
+ANATOMY_FIXED = ("radial_radius_base", "fat_thickness", "sigma_skin")
 _MEAN_PRESSURE = (1e3, 4e4)         # Pa, what the forward model accepts (7.5-300 mm Hg)
 
 
@@ -188,8 +218,19 @@ def draw_parameters(variability: str, n: int, rng: np.random.Generator,
     return out
 
 
-def _checked_inputs(source, variability, n, seed, vary, forward, artery_model):
+def _checked_inputs(source, variability, n, seed, vary, forward, artery_model,
+                    impedance_model=None, assign="beat"):
     """Every argument of `make_dataset` checked: (n, seed, vary)."""
+    if impedance_model is not None:
+        check_impedance_model(impedance_model, assign)
+        fixed = [v for v in (vary or ()) if v in ANATOMY_FIXED]
+        if fixed:
+            raise ValueError(f"vary = {list(vary)!r}: with the FEM forward model "
+                             f"{impedance_model.name!r} the anatomy fixes {fixed}; allowed: "
+                             f"{[b.name for b in BIO_PARAMETERS if b.name not in ANATOMY_FIXED]}")
+        if artery_model is not None:
+            raise ValueError(f"artery_model = {artery_model!r} applies to the analytic forward "
+                             f"model only, not to {impedance_model.name!r}")
     if artery_model is not None:
         check_artery_model(artery_model)
         if forward is not None and forward.artery_model != artery_model:
@@ -202,17 +243,80 @@ def _checked_inputs(source, variability, n, seed, vary, forward, artery_model):
     return _check_int("n", n, 1), _check_int("seed", seed, 0), _check_vary(variability, vary)
 
 
+def check_impedance_model(model, assign: str = "beat") -> None:
+    """An FEM forward model (module docstring) has a ``name``, ``anatomies`` {name: base
+    radius m} (at least one) and ``impedance``; ``assign`` is one of `ASSIGNMENTS`."""
+    if assign not in ASSIGNMENTS:
+        raise ValueError(f"assign = {assign!r} is not one of {ASSIGNMENTS}")
+    if not (isinstance(getattr(model, "name", None), str) and callable(
+            getattr(model, "impedance", None)) and getattr(model, "anatomies", None)):
+        raise ValueError("impedance_model needs a name, anatomies {name: radius} and "
+                         "impedance(anatomy, radius, sigma_blood, log)")
+
+
+def assign_anatomies(labels: dict, anatomies, assign: str, seed: int) -> np.ndarray:
+    """(n,) the anatomy of every beat (``labels["subject"]`` (n,)), dealt as ``assign``
+    says (module docstring), seeded by ``seed``."""
+    names = np.asarray(list(anatomies), dtype=str)
+    subjects = np.asarray(labels["subject"]).astype(str)
+    n, m = subjects.size, names.size
+    rng = np.random.default_rng([seed, 3])
+    if assign == "beat":
+        return names[rng.permutation(np.arange(n) % m)]
+    if assign != "subject":
+        raise ValueError(f"assign = {assign!r} is not one of {ASSIGNMENTS}")
+    out = np.empty(n, dtype=names.dtype)
+    order = rng.permutation(sorted(set(subjects.tolist()) - {"generator"}))
+    for k, subject in enumerate(order):
+        out[subjects == subject] = names[k % m]
+    generated = subjects == "generator"
+    out[generated] = names[rng.permutation(np.arange(int(generated.sum())) % m)]
+    return out
+
+
+def _take(keep, *groups):
+    """Rows ``keep`` of arrays and of dicts of arrays."""
+    return tuple({k: v[keep] for k, v in g.items()} if isinstance(g, dict) else g[keep]
+                 for g in groups)
+
+
 def _finite_beats(p, period, drawn, labels, out, info):
     """The beats whose model output is finite (never expected to drop any; never silent:
     ``info["skipped"]["nonfinite_output"]`` counts them)."""
     ok = (np.isfinite(out["resistance"]).all(axis=1)
           & np.isfinite(out["sigma_blood"]).all(axis=1))
+    if "reactance" in out:
+        ok &= np.isfinite(out["reactance"]).all(axis=1)
     info["skipped"]["nonfinite_output"] = int((~ok).sum())
     if ok.all():
         return p, period, drawn, labels, out
-    keep = np.flatnonzero(ok)
-    return (p[keep], period[keep], {k: v[keep] for k, v in drawn.items()},
-            {k: v[keep] for k, v in labels.items()}, {k: v[keep] for k, v in out.items()})
+    return _take(np.flatnonzero(ok), p, period, drawn, labels, out)
+
+
+def _fem_impedance(model, assign, seed, p, period, drawn, labels, forward, progress, info,
+                   log):
+    """The beats through an FEM forward model (module docstring): (p, period, drawn,
+    labels, out) of the beats inside their anatomy's surrogate box, ``labels["anatomy"]``
+    and ``out["reactance"]`` added; the drop count and the surrogates' record in ``info``."""
+    anatomy = assign_anatomies(labels, model.anatomies, assign, seed)
+    r0 = np.array([float(model.anatomies[a]) for a in anatomy])
+    drawn = {k: v for k, v in drawn.items() if k not in ("fat_thickness", "sigma_skin")}
+    drawn["radial_radius_base"] = r0
+    hemo = {k: v for k, v in drawn.items() if k in HEMO_FIELDS}
+    out = forward(p, period, hemo, resistance=False, progress=progress)
+    z, keep, record = model.impedance(anatomy, out["radius"], out["sigma_blood"], log)
+    out = {**out, "resistance": np.real(z), "reactance": np.imag(z)}
+    dropped = int((~keep).sum())
+    info["skipped"]["outside_surrogate_box"] = dropped
+    info["surrogates"] = record
+    if dropped and log is not None:
+        log(f"{dropped} of {keep.size} beats fall outside their anatomy's surrogate box: "
+            "dropped")
+    if not keep.any():
+        raise ValueError(f"every beat falls outside its anatomy's surrogate box "
+                         f"({model.name}); nothing to write")
+    labels = {**labels, "anatomy": anatomy}
+    return _take(keep, p, period, drawn, labels, out)
 
 
 def _dataset_variables(p, period, drawn, labels, out, variability) -> dict:
@@ -221,6 +325,10 @@ def _dataset_variables(p, period, drawn, labels, out, variability) -> dict:
         "bp": (("beat", "phase"), p, {"units": "Pa", "long_name": "radial blood pressure"}),
         "resistance": (("beat", "phase"), out["resistance"],
                        {"units": "ohm", "long_name": "wrist surface resistance"}),
+        **({"reactance": (("beat", "phase"), out["reactance"],
+                          {"units": "ohm", "long_name": "wrist surface reactance (Z = R + "
+                                                        "iX, capacitive X < 0)"})}
+           if "reactance" in out else {}),
         "period": ("beat", period, {"units": "s"}),
         "sbp": ("beat", p.max(axis=1), {"units": "Pa"}),
         "dbp": ("beat", p.min(axis=1), {"units": "Pa"}),
@@ -230,52 +338,69 @@ def _dataset_variables(p, period, drawn, labels, out, variability) -> dict:
                        {"long_name": "index of the beat in its source"}),
     }
     for k, v in drawn.items():
-        data[k] = ("beat", v, {"units": units[k], "long_name": f"{k} (drawn: {variability})"})
+        how = "the anatomy's" if k == "radial_radius_base" and "anatomy" in labels \
+            else f"drawn: {variability}"
+        data[k] = ("beat", v, {"units": units[k], "long_name": f"{k} ({how})"})
     return data
 
 
 def make_dataset(source: str, variability: str, n: int, data_dir=None, seed: int = 0,
                  beats: xr.Dataset | None = None, forward: BatchForward | None = None,
-                 progress: bool = False, vary=None, artery_model: str | None = None
-                 ) -> xr.Dataset:
+                 progress: bool = False, vary=None, artery_model: str | None = None,
+                 impedance_model=None, assign: str = "beat", log=None) -> xr.Dataset:
     """The dataset as an xarray Dataset (see module docstring); ``beats`` overrides the
     source's own loading (a Dataset in `load_beats` layout, labelled by ``source``).
     ``vary`` (with 'bio'): draw only these `BIO_PARAMETERS`, the others nominal,
     "including the period/heart rate" (7.1.2's seven one-parameter test sets: the period
     is 1 / nominal heart rate unless ``heart_rate`` is varied).  ``artery_model``: "paper"
-    (default) or "corrected" (or that of ``forward``)."""
-    n, seed, vary = _checked_inputs(source, variability, n, seed, vary, forward, artery_model)
+    (default) or "corrected" (or that of ``forward``).  ``impedance_model``: None (the
+    analytic resistance) or an FEM forward model, its beats dealt to its anatomies as
+    ``assign`` says (module docstring); ``log(text)``: progress lines."""
+    n, seed, vary = _checked_inputs(source, variability, n, seed, vary, forward, artery_model,
+                                    impedance_model, assign)
     t0 = time.perf_counter()
     p, T, labels, info = source_beats(source, n, data_dir, seed, variability, beats)
     rng = np.random.default_rng([seed, 2])
     drawn = draw_parameters(variability, n, rng, vary)
     period = 1.0 / drawn["heart_rate"] if variability == "bio" else T
-    hemo = {k: v for k, v in drawn.items() if k in HEMO_FIELDS}
-    wrist = {k: v for k, v in drawn.items() if k in WRIST_FIELDS}
     forward = forward or BatchForward("local", artery_model=artery_model or "paper")
     t1 = time.perf_counter()
-    out = forward(p, period, hemo, wrist, progress=progress)
+    if impedance_model is None:
+        out = forward(p, period, {k: v for k, v in drawn.items() if k in HEMO_FIELDS},
+                      {k: v for k, v in drawn.items() if k in WRIST_FIELDS}, progress=progress)
+    else:
+        p, period, drawn, labels, out = _fem_impedance(
+            impedance_model, assign, seed, p, period, drawn, labels, forward, progress, info,
+            log)
     model_seconds = time.perf_counter() - t1
     p, period, drawn, labels, out = _finite_beats(p, period, drawn, labels, out, info)
     ns = p.shape[1]
-    ds = xr.Dataset(_dataset_variables(p, period, drawn, labels, out, variability), coords={
-        "phase": ("phase", np.arange(ns) / ns, {"units": "1", "long_name": "t / period"}),
-        "subject": ("beat", labels["subject"]), "record": ("beat", labels["record"]),
-        "source": ("beat", labels["source"])})
+    coords = {"phase": ("phase", np.arange(ns) / ns, {"units": "1", "long_name": "t / period"}),
+              **{k: ("beat", labels[k]) for k in ("subject", "record", "source", "anatomy")
+                 if k in labels}}
+    ds = xr.Dataset(_dataset_variables(p, period, drawn, labels, out, variability),
+                    coords=coords)
     counts = {"requested": n, "written": p.shape[0], **info}
+    fem = impedance_model is not None
     inputs = {"source": source, "variability": variability, "n": n, "seed": seed,
               "vary": None if vary is None else list(vary),
               "data_dir": None if data_dir is None else str(data_dir),
-              "model": "analytic.batch_forward.BatchForward",
+              "forward": impedance_model.name if fem else "analytic",
+              "assign": assign if fem else None,
+              "model": "analytic.batch_forward.BatchForward" + (
+                  " (radius, sigma_blood) -> FEM surrogate Z(radius, sigma_blood) of the "
+                  "beat's anatomy" if fem else ""),
               "bp_location": forward.bp_location, "n_harmonics": forward.n_harmonics,
-              "artery_model": forward.artery_model,
+              "artery_model": None if fem else forward.artery_model,
               "bio_parameters": [dict(vars(b), sd=b.sd) for b in BIO_PARAMETERS]}
     ds.attrs.update(
-        title=f"synthetic BP -> resistance dataset (source {source}, variability "
-              f"{variability})",
+        title=f"synthetic BP -> {'impedance' if fem else 'resistance'} dataset (source "
+              f"{source}, variability {variability}, forward "
+              f"{inputs['forward']})",
         inputs=json.dumps(inputs), counts=json.dumps(counts, default=str),
         data_dir=info["beats_data_dir"], package_version=package_version(),
-        artery_model=forward.artery_model,
+        forward=inputs["forward"],
+        artery_model="none (FEM surrogate)" if fem else forward.artery_model,
         seconds=time.perf_counter() - t0, model_seconds=model_seconds,
         created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
     assert not any(np.isnan(ds[v].values).any() for v in ds.data_vars
@@ -326,11 +451,17 @@ def plot_dataset(ds: xr.Dataset, path: Path, seed: int = 0, n_overlay: int = 100
 
 def write_dataset(source: str, variability: str, n: int, out, data_dir=None, seed: int = 0,
                   figure=None, progress: bool = True, bp_location: str = "local",
-                  vary=None, artery_model: str = "paper") -> dict[str, Path]:
+                  vary=None, artery_model: str | None = None, impedance_model=None,
+                  assign: str = "beat", log=None) -> dict[str, Path]:
     """Build the dataset and write ``out`` (NetCDF, atomically) and its figure (PNG; default
     next to ``out`` with the same stem).  ``artery_model``: "paper" (default) or
-    "corrected".  Inputs are validated before any work."""
-    check_artery_model(artery_model)
+    "corrected", for the analytic forward model only; ``impedance_model``, ``assign``:
+    an FEM forward model and how beats are dealt to its anatomies (`make_dataset`).
+    Inputs are validated before any work."""
+    if impedance_model is not None:
+        check_impedance_model(impedance_model, assign)
+    if artery_model is not None:
+        check_artery_model(artery_model)
     out = Path(out)
     if out.suffix != ".nc":
         raise ValueError(f"out = {str(out)!r} must end in .nc (NetCDF)")
@@ -348,9 +479,12 @@ def write_dataset(source: str, variability: str, n: int, out, data_dir=None, see
     _check_int("n", n, 1)
     _check_int("seed", seed, 0)
     vary = _check_vary(variability, vary)
-    forward = BatchForward(bp_location, artery_model=artery_model)
+    _checked_inputs(source, variability, n, seed, vary, None, artery_model, impedance_model,
+                    assign)
+    forward = BatchForward(bp_location, artery_model=artery_model or "paper")
     ds = make_dataset(source, variability, n, data_dir=data_dir, seed=seed, forward=forward,
-                      progress=progress, vary=vary)
+                      progress=progress, vary=vary, impedance_model=impedance_model,
+                      assign=assign, log=log)
     write_atomically(out, lambda tmp: ds.to_netcdf(tmp))
     plot_dataset(ds, fig_path, seed=seed)
     return {"dataset": out, "figure": fig_path}
