@@ -1,7 +1,8 @@
 """Traditional-ML baselines of Supplementary Table 11 on the sPINN's own inputs.
 
 Each baseline maps the same inputs as the sPINN's encoder, the normalised mean-removed
-resistance beat (L samples) and the normalised augmented data y (k values), to the whole
+resistance beat (L samples; C x L for the C channels of ``data.signals``, channel after
+channel) and the normalised augmented data y (k values), to the whole
 normalised BP beat (L samples), so the comparison is on whole waveforms as in the paper:
 
 * ``linear``: ordinary least-squares linear regression (scikit-learn ``LinearRegression``);
@@ -62,8 +63,9 @@ def check_baseline_config(config: dict | None) -> dict:
 
 
 def features(data: SpinnData, split: BeatSplit) -> np.ndarray:
-    """(n, L + k): the sPINN encoder's inputs, normalised resistance and augmented y."""
-    return np.hstack([data.normalise_resistance(split.resistance), split.aug])
+    """(n, C L + k): the sPINN encoder's inputs, the normalised signal channels and the
+    augmented y."""
+    return np.hstack([data.encoder_input(split).reshape(split.n, -1), split.aug])
 
 
 @dataclass

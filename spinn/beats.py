@@ -18,7 +18,7 @@ class Beats:
                  wall_tables: bool = False):
         f = lambda x: torch.as_tensor(np.asarray(x), dtype=dtype, device=device)  # noqa: E731
         self.n = split.n
-        self.res = f(data.normalise_resistance(split.resistance))
+        self.res = f(data.encoder_input(split))           # (n, L), or (n, C, L) channels
         self.aug = f(split.aug)
         self.bp = f(data.normalise_bp(split.bp))
         self.alpha2 = f(scales.alpha2(np.asarray(split.period, float)))

@@ -66,8 +66,11 @@ def _cmd_train(args) -> int:
     _check_device(args.device)
     data = load_spinn_data(args.data, config, seed=seed)
     log = (lambda *_: None) if args.quiet else print
+    held = data.test_anatomies.n if data.test_anatomies is not None else 0
     log(f"data: train {data.train.n}, val {data.val.n}, test {data.test.n}, "
-        f"test-exclusive subjects {data.test_subjects.n} beats")
+        f"test-exclusive subjects {data.test_subjects.n}"
+        + (f", test-exclusive anatomies {held}" if held else "") + " beats; signals "
+        + ", ".join(data.signals))
     from .train import train
     out.mkdir(parents=True, exist_ok=True)
     model_dir = train(training_config(config), data, out, resume=not args.no_resume,

@@ -1,5 +1,13 @@
-"""sPINN data: load a `studies.hemodynamic.dataset` NetCDF, split it per subject, apply the paper's
-preprocessing (Supp. Disc. 7.1.3) and normalise.
+"""sPINN data: load a `studies.hemodynamic.dataset` NetCDF, split it per subject (and, on request,
+per anatomy), apply the paper's preprocessing (Supp. Disc. 7.1.3) and normalise.
+
+**Signal channels** (``signals``, default ``["resistance"]``, the paper's): the dataset's
+(beat, phase) variables the encoder and the baselines read, in order; ``"reactance"``
+exists in datasets of ``wrist-bioz dataset --forward phantom:P|cohort:DIR`` only (the
+analytic forward model is resistive: a dataset of ``--forward analytic`` has no
+``reactance``, and asking for it is an error naming the file).  Every step below that the
+paper does for the resistance is done for each channel on its own: its PCA filter
+(``pca_<channel>`` dimensions), its mean removal and training scale, its beat mean in y.
 
 Steps, in the paper's order (7.1.3 steps 2-5):
 
@@ -14,19 +22,29 @@ Steps, in the paper's order (7.1.3 steps 2-5):
    at a random place, goes to validation and test; the rest is training.  Copies of one
    source beat (``variability='bio'`` datasets reuse beats with new parameters) always land
    in the same split.
+   **Test-exclusive anatomies** (beside the subjects): ``test_anatomies`` (names of the
+   dataset's ``anatomy`` variable: cohort member ids or phantom presets) and/or
+   ``n_test_anatomies`` drawn at random among the others; every beat of those anatomies
+   goes to ``SpinnData.test_anatomies`` and to no other split (at least one anatomy stays
+   for training); the per-subject windows are then cut from the remaining beats.  No
+   anatomy of that split is seen in training, validation or the ordinary test split.
 2. **PCA reconstruction filters** (steps 3-4).  A ``pca_resistance``-dimensional PCA (10 in
-   the paper) is fitted on the *training* resistance beats only; every beat of every split is
-   projected and reconstructed, its relative error E = |x - x_hat| / |x| computed, and beats
-   with E above the ``filter_percentile`` (95) of the *training* errors are discarded from
-   all splits.  The same is then done for BP with a ``pca_bp``-dimensional PCA (8) on the
-   remaining training beats.  As in the paper the kept beats are the original signals; with
-   ``project = true`` they are replaced by their PCA reconstructions (a denoising variant).
-   The paper applied these filters to its experimental data only ("not used for the
-   synthetic data"); ``filter_percentile = 100`` and ``pca_* = 0`` turn them off.
+   the paper) is fitted on the *training* resistance beats only (each further channel: its
+   own ``pca_<channel>`` PCA, then the next channel's on the remaining beats); every beat
+   of every split is projected and reconstructed, its relative error E = |x - x_hat| / |x|
+   computed, and beats with E above the ``filter_percentile`` (95) of the *training* errors
+   are discarded from all splits.  The same is then done for BP with a
+   ``pca_bp``-dimensional PCA (8) on the remaining training beats.  As in the paper the
+   kept beats are the original signals; with ``project = true`` they are replaced by their
+   PCA reconstructions (a denoising variant).  The paper applied these filters to its
+   experimental data only ("not used for the synthetic data"); ``filter_percentile = 100``
+   and ``pca_* = 0`` turn them off.
 3. **Mean removal and augmented inputs** (step 5): the encoder sees R - mean(R), divided by
-   one training-split scale; y = [period, mean resistance, *metadata] (metadata: any
+   one training-split scale (each channel by its own: ``signal_scales``); y = [period, mean
+   of each channel (mean resistance, ...), *metadata] (metadata: any
    per-beat variables of the dataset, e.g. ``young_modulus``), each column standardised
-   with training-split mean and sd (sd 1 where a column is constant).  BP is standardised
+   with training-split mean and sd (sd 1 where a column is constant).  The encoder input is
+   (n, L) for one channel (as before channels existed) and (n, C, L) for more.  BP is standardised
    with the training-split mean and sd of all samples.
 
 All constants (normalisation, PCA filters, thresholds, counts, the data options and the
@@ -45,7 +63,9 @@ import numpy as np
 
 #: config["data"] options and their defaults (see module docstring)
 DATA_DEFAULTS: dict = {
+    "signals": ["resistance"],   # signal channels, dataset (beat, phase) variables
     "pca_resistance": 10,        # PCA dimensions of the resistance filter (0: no filter)
+    "pca_reactance": 10,         # PCA dimensions of the reactance filter (when a channel)
     "pca_bp": 8,                 # PCA dimensions of the BP filter (0: no filter)
     "filter_percentile": 95.0,   # discard beats above this percentile of train PCA errors
     "project": False,            # replace kept beats by their PCA reconstructions
@@ -55,12 +75,20 @@ DATA_DEFAULTS: dict = {
     "subject_key": "subject",    # "subject" or "record": the unit of the splits
     "test_subjects": [],         # subjects only in SpinnData.test_subjects (names)
     "n_test_subjects": 0,        # further test-exclusive subjects drawn at random
+    "test_anatomies": [],        # anatomies only in SpinnData.test_anatomies (names)
+    "n_test_anatomies": 0,       # further test-exclusive anatomies drawn at random
     "metadata": [],              # per-beat dataset variables appended to y
     "max_beats": 0,              # use a random subset of this many beats (0: all)
 }
 
 SUBJECT_KEYS = ("subject", "record")
 GENERATOR_SUBJECT = "generator"
+#: the signal channels a dataset may hold (`studies.hemodynamic.dataset`), ohm
+SIGNALS = ("resistance", "reactance")
+#: the splits of `SpinnData`, by their label in `split_labels`
+SPLIT_NAMES = ("train", "val", "test", "test_subjects", "test_anatomies")
+_NO_REACTANCE = ("datasets of `wrist-bioz dataset --forward analytic` are resistance only; "
+                 "--forward phantom:P or cohort:DIR writes reactance")
 
 
 def _bad(name, value, allowed) -> ValueError:
@@ -100,8 +128,14 @@ def check_data_config(config: dict | None) -> dict:
             raise _bad(name, v, "a list of strings")
         c[name] = list(v)
 
+    names("signals")
+    if not c["signals"] or len(set(c["signals"])) != len(c["signals"]) \
+            or set(c["signals"]) - set(SIGNALS):
+        raise _bad("signals", c["signals"], f"a non-empty list of distinct names of {SIGNALS}")
     integer("pca_resistance", 0)
+    integer("pca_reactance", 0)
     integer("pca_bp", 0)
+    integer("n_test_anatomies", 0)
     integer("blocks", 1)
     integer("n_test_subjects", 0)
     integer("max_beats", 0)
@@ -116,11 +150,13 @@ def check_data_config(config: dict | None) -> dict:
     if c["subject_key"] not in SUBJECT_KEYS:
         raise _bad("subject_key", c["subject_key"], f"one of {SUBJECT_KEYS}")
     names("test_subjects")
+    names("test_anatomies")
     names("metadata")
     for m in c["metadata"]:
-        if m in ("period", "resistance", "bp", "sbp", "dbp"):
+        if m in ("period", "bp", "sbp", "dbp", *SIGNALS):
             raise _bad("metadata", m, "per-beat variables other than period, bp, "
-                       "resistance, sbp, dbp (period and mean resistance are always in y)")
+                       "resistance, reactance, sbp, dbp (period and the channels' means are "
+                       "always in y)")
     return c
 
 
@@ -139,6 +175,9 @@ class BeatSplit:
     row: np.ndarray = None       # (n,) int, row in the concatenated input file(s)
     hemodynamics: dict = None    # field -> (n,) per-beat `HemodynamicParameters` values of
     #                              the dataset (for `spinn.fields.reference_fields`)
+    signals: np.ndarray = None   # (n, C, L) ohm, the channels of data.signals after the
+    #                              filters (None: the resistance is the one channel)
+    anatomy: np.ndarray = None   # (n,) str, the dataset's anatomy ("" where it has none)
 
     @property
     def n(self) -> int:
@@ -170,6 +209,30 @@ def normalise_resistance(r, resistance_scale: float) -> np.ndarray:
     return (r - r.mean(axis=-1, keepdims=True)) / resistance_scale
 
 
+def signal_input(split: BeatSplit, signals) -> np.ndarray:
+    """The channels ``signals`` of ``split`` in ohm: (n, L) for one channel, (n, C, L) for
+    more (a split without ``signals``, e.g. built by hand, has its resistance only)."""
+    names = list(signals)
+    if split.signals is None:
+        if names != ["resistance"]:
+            raise ValueError(f"signals = {names!r}, but the split holds the resistance only")
+        return np.asarray(split.resistance, float)
+    x = np.asarray(split.signals, float)
+    if x.ndim != 3 or x.shape[1] != len(names):
+        raise ValueError(f"the split holds {x.shape[1] if x.ndim == 3 else '?'} channels; "
+                         f"signals = {names!r}")
+    return x[:, 0] if len(names) == 1 else x
+
+
+def normalise_signals(x, scales) -> np.ndarray:
+    """`signal_input`'s (n, L) or (n, C, L) ohm -> the encoder input: each channel as
+    `normalise_resistance` with its own training scale (``scales``, one per channel)."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 2:
+        return normalise_resistance(x, scales[0])
+    return np.stack([normalise_resistance(x[:, i], s) for i, s in enumerate(scales)], axis=1)
+
+
 @dataclass
 class SpinnData:
     """Train / validation / test splits, test-exclusive subjects and their constants."""
@@ -181,6 +244,22 @@ class SpinnData:
     scales: dict                 # JSON-serialisable constants, saved with the model
     source: str                  # dataset path(s), ";"-joined
     phase: np.ndarray = None     # (L,) t / period of the samples
+    test_anatomies: BeatSplit = None   # test-exclusive anatomies (None or empty: none)
+
+    @property
+    def signals(self) -> list[str]:
+        """The signal channels (``scales["signals"]``; the resistance when not given)."""
+        return list(self.scales.get("signals", ["resistance"]))
+
+    @property
+    def signal_scales(self) -> list[float]:
+        """The channels' training scales (ohm), in `signals` order."""
+        return list(self.scales.get("signal_scales", [self.scales["resistance_scale"]]))
+
+    def encoder_input(self, split: BeatSplit) -> np.ndarray:
+        """The encoder's (and the baselines') normalised signal input of ``split``: (n, L)
+        for one channel, (n, C, L) for more (`normalise_signals`)."""
+        return normalise_signals(signal_input(split, self.signals), self.signal_scales)
 
     def normalise_resistance(self, r) -> np.ndarray:
         """(.., L) ohm -> mean-removed, scaled encoder input (`normalise_resistance`)."""
@@ -200,9 +279,12 @@ class SpinnData:
         return np.asarray(y, dtype=float) * self.scales["bp_scale"] + self.scales["bp_mean"]
 
     def splits(self) -> dict[str, BeatSplit]:
-        """The four splits by name."""
-        return {"train": self.train, "val": self.val, "test": self.test,
-                "test_subjects": self.test_subjects}
+        """The splits by name (four, and ``test_anatomies`` when there is that split)."""
+        out = {"train": self.train, "val": self.val, "test": self.test,
+               "test_subjects": self.test_subjects}
+        if self.test_anatomies is not None:
+            out["test_anatomies"] = self.test_anatomies
+        return out
 
 
 @dataclass
@@ -262,12 +344,36 @@ def check_data_paths(path) -> list[Path]:
     return out
 
 
+def _check_file_variables(ds, p: Path, cfg: dict) -> None:
+    """The variables ``cfg`` needs from dataset ``ds`` (file ``p``); ValueError naming the
+    first one missing (a signal channel: the config's field ``data.signals``)."""
+    absent = [s for s in cfg["signals"] if s not in ds.variables]
+    if absent:
+        hint = f" ({_NO_REACTANCE})" if "reactance" in absent else ""
+        raise ValueError(f"data.signals = {cfg['signals']!r} asks for {absent[0]!r}, but data "
+                         f"= {str(p)!r} has no variable {absent[0]!r}{hint}")
+    for s in cfg["signals"]:
+        if ds[s].dims != ("beat", "phase"):
+            raise ValueError(f"data.signals {s!r} is not a (beat, phase) variable in {str(p)!r}")
+    missing = [k for k in (*_REQUIRED, "subject", "record", *cfg["metadata"])
+               if k not in ds.variables]
+    if missing:
+        raise ValueError(f"data = {str(p)!r} lacks variable(s) {missing}; allowed "
+                         "metadata: per-beat variables of the dataset")
+    if (cfg["test_anatomies"] or cfg["n_test_anatomies"]) and "anatomy" not in ds.variables:
+        field = "test_anatomies" if cfg["test_anatomies"] else "n_test_anatomies"
+        raise ValueError(f"data.{field} holds out anatomies, but data = {str(p)!r} has no "
+                         "variable 'anatomy' (written by `wrist-bioz dataset --forward "
+                         "phantom:P|cohort:DIR`)")
+
+
 def _read(paths: list[Path], cfg: dict) -> dict:
     """Concatenate the variables the sPINN needs from one or more dataset files."""
     import xarray as xr
 
-    cols: dict[str, list] = {k: [] for k in (*_REQUIRED, "subject", "record", "file",
-                                             *cfg["metadata"])}
+    signals = [s for s in cfg["signals"] if s not in _REQUIRED]
+    cols: dict[str, list] = {k: [] for k in (*_REQUIRED, *signals, "subject", "record",
+                                             "anatomy", "file", *cfg["metadata"])}
     from analytic.batch_forward import HEMO_FIELDS
 
     phase = None
@@ -279,17 +385,16 @@ def _read(paths: list[Path], cfg: dict) -> dict:
             raise ValueError(f"data = {str(p)!r} is not a readable NetCDF dataset: {exc}"
                              ) from None
         with ds:
-            missing = [k for k in (*_REQUIRED, "subject", "record", *cfg["metadata"])
-                       if k not in ds.variables]
-            if missing:
-                raise ValueError(f"data = {str(p)!r} lacks variable(s) {missing}; allowed "
-                                 "metadata: per-beat variables of the dataset")
+            _check_file_variables(ds, p, cfg)
             if phase is None:
                 phase = np.asarray(ds["phase"].values, float) if "phase" in ds else None
-            for k in _REQUIRED:
+            for k in (*_REQUIRED, *signals):
                 cols[k].append(np.asarray(ds[k].values))
             for k in ("subject", "record"):
                 cols[k].append(np.asarray(ds[k].values).astype(str))
+            cols["anatomy"].append(np.asarray(ds["anatomy"].values).astype(str)
+                                   if "anatomy" in ds.variables
+                                   else np.full(ds.sizes["beat"], ""))
             for k in cfg["metadata"]:
                 v = np.asarray(ds[k].values, float)
                 if v.shape != (ds.sizes["beat"],):
@@ -304,9 +409,9 @@ def _read(paths: list[Path], cfg: dict) -> dict:
     if len(shapes) != 1:
         raise ValueError(f"data files have different numbers of samples per beat {shapes}")
     out = {k: np.concatenate(v) for k, v in cols.items()}
-    out["bp"] = out["bp"].astype(float)
-    out["resistance"] = out["resistance"].astype(float)
-    out["period"] = out["period"].astype(float)
+    for k in ("bp", "period", *SIGNALS):
+        if k in out:
+            out[k] = out[k].astype(float)
     out["beat_index"] = out["beat_index"].astype(np.int64)
     out["phase"] = phase
     out["hemodynamics"] = {k: np.concatenate(v) for k, v in hemo.items()
@@ -332,6 +437,27 @@ def _pick_exclusive(units: np.ndarray, cfg: dict, rng) -> list[str]:
     return sorted(named) + drawn
 
 
+def pick_test_anatomies(anatomy, cfg: dict, rng) -> list[str]:
+    """The test-exclusive anatomies: ``test_anatomies`` and ``n_test_anatomies`` drawn at
+    random among the others of ``anatomy`` (the rows' names; "" is no anatomy); [] when
+    none is asked for (``rng`` then untouched)."""
+    named, k = cfg["test_anatomies"], cfg["n_test_anatomies"]
+    if not named and not k:
+        return []
+    present = sorted(set(np.asarray(anatomy).astype(str).tolist()) - {""})
+    unknown = [a for a in named if a not in present]
+    if unknown:
+        raise ValueError(f"data.test_anatomies {unknown} are not anatomies of the data "
+                         f"(e.g. {present[:5]})")
+    pool = [a for a in present if a not in named]
+    if k > len(pool) or len(named) + k >= len(present):
+        most = max(0, min(len(pool), len(present) - len(named) - 1))
+        raise _bad("n_test_anatomies", k, f"<= {most} (the data has {len(present)} "
+                   "anatomies; at least one is kept for training)")
+    drawn = sorted(rng.choice(pool, k, replace=False).tolist()) if k else []
+    return sorted(named) + drawn
+
+
 def _counts(total: int, parts: list[int]) -> list[int]:
     """Distribute ``total`` over parts proportionally to their sizes (largest remainder)."""
     q = np.asarray(parts, float)
@@ -342,15 +468,22 @@ def _counts(total: int, parts: list[int]) -> list[int]:
     return c.tolist()
 
 
-def split_labels(units, file, beat_index, cfg: dict, rng) -> np.ndarray:
-    """Split label per row: 0 train, 1 val, 2 test, 3 test-exclusive subject (see module
-    docstring); rows with the same (unit, file, beat_index) share their label."""
+def split_labels(units, file, beat_index, cfg: dict, rng, anatomy=None) -> np.ndarray:
+    """Split label per row: 0 train, 1 val, 2 test, 3 test-exclusive subject, 4
+    test-exclusive anatomy (see module docstring; ``anatomy`` (n,) names, needed when the
+    config holds anatomies out); rows with the same (unit, file, beat_index) share their
+    label but for the anatomy split, which takes every row of its anatomies."""
     units = np.asarray(units).astype(str)
     label = np.zeros(units.size, dtype=np.int8)
     exclusive = _pick_exclusive(units, cfg, rng)
     label[np.isin(units, exclusive)] = 3
+    if anatomy is not None:
+        held = pick_test_anatomies(anatomy, cfg, rng)
+        label[np.isin(np.asarray(anatomy).astype(str), held)] = 4
     for s in sorted(set(units.tolist()) - set(exclusive)):
-        rows = np.flatnonzero(units == s)
+        rows = np.flatnonzero((units == s) & (label == 0))
+        if rows.size == 0:                     # all its beats on held-out anatomies
+            continue
         keys = np.stack([file[rows], beat_index[rows]], axis=1)
         uniq, inv = np.unique(keys, axis=0, return_inverse=True)   # source order
         inv = inv.ravel()
@@ -380,6 +513,42 @@ def _std(x: np.ndarray) -> np.ndarray:
     return np.where(sd > 1e-12 * np.maximum(np.abs(x.mean(axis=0)), 1.0), sd, 1.0)
 
 
+def _by_split(mask, label) -> dict:
+    return {n: int((mask & (label == i)).sum()) for i, n in enumerate(SPLIT_NAMES)}
+
+
+def _pca_filters(sig: np.ndarray, bp: np.ndarray, label, cfg: dict) -> tuple[np.ndarray, dict]:
+    """The PCA filters of each channel of ``sig`` (n, C, L), then of ``bp`` (7.1.3 steps
+    3-4, module docstring): (kept rows, {name: filter record}); with ``project`` the kept
+    beats are replaced by their reconstructions in place."""
+    keep = np.ones(label.size, bool)
+    filters = {}
+    items = [(s, sig[:, i], cfg[f"pca_{s}"]) for i, s in enumerate(cfg["signals"])]
+    for name, x, k in (*items, ("bp", bp, cfg["pca_bp"])):
+        if k == 0:
+            continue
+        train = keep & (label == 0)
+        if train.sum() <= k:
+            raise ValueError(f"data.pca_{name} = {k} needs more than {k} training beats; "
+                             f"the training split has {int(train.sum())}")
+        filt = PCAFilter.fit(x[train], k)
+        err = filt.error(x)
+        thr = float(np.percentile(err[train], cfg["filter_percentile"]))
+        dropped = keep & (err > thr)
+        keep &= ~dropped
+        if cfg["project"]:
+            x[:] = filt.reconstruct(x)
+        filters[name] = {**filt.to_json(), "threshold": thr,
+                         "dropped": _by_split(dropped, label)}
+    return keep, filters
+
+
+def _signal_scale(x: np.ndarray, mean: np.ndarray) -> float:
+    """The training scale of one channel: the sd of its mean-removed training beats."""
+    x0 = x - mean[:, None]
+    return float(x0.std()) if x0.std() > 0 else 1.0
+
+
 def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
     """Load dataset file(s) (``path``: one NetCDF written by `studies.hemodynamic.dataset` or
     a list of them, concatenated, e.g. real-ABP beats plus generator beats), split, filter and
@@ -395,47 +564,33 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
     if cfg["max_beats"] and cfg["max_beats"] < n_all:
         rows = np.sort(rng.choice(n_all, cfg["max_beats"], replace=False))
     units = d[cfg["subject_key"]][rows]
-    label = split_labels(units, d["file"][rows], d["beat_index"][rows], cfg, rng)
+    label = split_labels(units, d["file"][rows], d["beat_index"][rows], cfg, rng,
+                         d["anatomy"][rows])
     counts = {"beats_in_files": int(n_all), "beats_used": int(rows.size),
-              "split": {n: int((label == i).sum()) for i, n in
-                        enumerate(("train", "val", "test", "test_subjects"))}}
-    keep = np.ones(rows.size, bool)
-    filters = {}
-    res = d["resistance"][rows].copy()
+              "split": _by_split(np.ones(rows.size, bool), label)}
+    sig = np.stack([d[s][rows] for s in cfg["signals"]], axis=1)        # (n, C, L) ohm
     bp = d["bp"][rows].copy()
-    for name, x, k in (("resistance", res, cfg["pca_resistance"]), ("bp", bp, cfg["pca_bp"])):
-        if k == 0:
-            continue
-        train = keep & (label == 0)
-        if train.sum() <= k:
-            raise ValueError(f"data.pca_{name} = {k} needs more than {k} training beats; "
-                             f"the training split has {int(train.sum())}")
-        filt = PCAFilter.fit(x[train], k)
-        err = filt.error(x)
-        thr = float(np.percentile(err[train], cfg["filter_percentile"]))
-        dropped = keep & (err > thr)
-        keep &= ~dropped
-        if cfg["project"]:
-            x[:] = filt.reconstruct(x)
-        filters[name] = {**filt.to_json(), "threshold": thr,
-                         "dropped": {n: int((dropped & (label == i)).sum()) for i, n in
-                                     enumerate(("train", "val", "test", "test_subjects"))}}
-    counts["kept"] = {n: int((keep & (label == i)).sum()) for i, n in
-                      enumerate(("train", "val", "test", "test_subjects"))}
+    keep, filters = _pca_filters(sig, bp, label, cfg)
+    counts["kept"] = _by_split(keep, label)
     if counts["kept"]["train"] < 2:
         raise ValueError(f"the training split has {counts['kept']['train']} beats after "
                          "filtering; allowed: >= 2 (more data or smaller val/test fractions)")
+    res = sig[:, cfg["signals"].index("resistance")] if "resistance" in cfg["signals"] \
+        else d["resistance"][rows]
     mean_r = res.mean(axis=1)
-    aug_raw = np.column_stack([d["period"][rows], mean_r,
+    means = [mean_r if s == "resistance" else sig[:, i].mean(axis=1)
+             for i, s in enumerate(cfg["signals"])]
+    aug_raw = np.column_stack([d["period"][rows], *means,
                                *[d[m][rows] for m in cfg["metadata"]]])
     train = keep & (label == 0)
     aug_mean, aug_sd = aug_raw[train].mean(axis=0), _std(aug_raw[train])
     aug = (aug_raw - aug_mean) / aug_sd
-    r0 = res[train] - mean_r[train, None]
     scales = {
-        "resistance_scale": float(r0.std()) if r0.std() > 0 else 1.0,
+        "resistance_scale": _signal_scale(res[train], mean_r[train]),
+        "signals": list(cfg["signals"]),
+        "signal_scales": [_signal_scale(sig[train, i], m[train]) for i, m in enumerate(means)],
         "bp_mean": float(bp[train].mean()), "bp_scale": float(bp[train].std() or 1.0),
-        "aug_names": ["period", "mean_resistance", *cfg["metadata"]],
+        "aug_names": ["period", *[f"mean_{s}" for s in cfg["signals"]], *cfg["metadata"]],
         "aug_mean": aug_mean.tolist(), "aug_sd": aug_sd.tolist(),
         "n_samples": int(bp.shape[1]), "n_aug": int(aug.shape[1]),
         "period_mean": float(d["period"][rows][train].mean()),
@@ -443,13 +598,13 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
         "sources": [str(p) for p in paths],
     }
     if not all(math.isfinite(v) for v in (scales["resistance_scale"], scales["bp_mean"],
-                                           scales["bp_scale"])):
-        raise ValueError("non-finite resistance or BP in the training split")
+                                           scales["bp_scale"], *scales["signal_scales"])):
+        raise ValueError("non-finite signal or BP in the training split")
     whole = BeatSplit(res, bp, d["period"][rows], mean_r, aug, units.astype(str),
                       d["beat_index"][rows], d["record"][rows], rows,
-                      {k: v[rows] for k, v in d["hemodynamics"].items()})
-    split = {n: whole.take(keep & (label == i)) for i, n in
-             enumerate(("train", "val", "test", "test_subjects"))}
+                      {k: v[rows] for k, v in d["hemodynamics"].items()}, sig,
+                      d["anatomy"][rows])
+    split = {n: whole.take(keep & (label == i)) for i, n in enumerate(SPLIT_NAMES)}
     return SpinnData(**split, scales=scales, source=";".join(str(p) for p in paths),
                      phase=d["phase"])
 

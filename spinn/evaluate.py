@@ -12,7 +12,9 @@ forward model's (`spinn.fields.reference_fields`) on a fixed (r, z, t) grid over
 of the split (or evenly spaced ones), also per source (real, generator) in ``info``.
 
 `evaluate` rebuilds the model's splits from the dataset file (same data options and seed,
-from ``model.json``), predicts the test split and the test-exclusive subjects with the sPINN
+from ``model.json``), predicts the test split, the test-exclusive subjects and, when the
+data options hold anatomies out, the test-exclusive anatomies (block ``test_anatomies``)
+with the sPINN
 (`spinn.predict.predict`), the encoder + AF network of phase 1 and the scikit-learn baselines
 (`spinn.baselines`, fitted here on the training split), writes ``metrics.json`` and the
 Bland-Altman, error-histogram and velocity-profile figures.
@@ -214,9 +216,13 @@ def use_scales(data: SpinnData, scales: dict) -> SpinnData:
                          f"({scales.get('aug_names')}); the data gives {old_m.size}")
     for s in data.splits().values():
         s.aug = ((s.aug * old_s + old_m) - new_m) / new_s
+    if "signal_scales" not in scales:          # a model saved before channels: R only
+        scales = {**scales, "signals": ["resistance"],
+                  "signal_scales": [scales["resistance_scale"]]}
     data.scales = {**data.scales, **{k: scales[k] for k in
-                                     ("resistance_scale", "bp_mean", "bp_scale", "aug_mean",
-                                      "aug_sd")}}
+                                     ("resistance_scale", "signals", "signal_scales",
+                                      "bp_mean", "bp_scale", "aug_mean", "aug_sd")
+                                     if k in scales}}
     return data
 
 
@@ -228,8 +234,7 @@ def af_predict(model, data: SpinnData, split: BeatSplit) -> np.ndarray:
         return np.empty((0, data.scales["n_samples"]))
     p = next(model.parameters())
     with torch.no_grad():
-        r = torch.as_tensor(data.normalise_resistance(split.resistance), dtype=p.dtype,
-                            device=p.device)
+        r = torch.as_tensor(data.encoder_input(split), dtype=p.dtype, device=p.device)
         y = torch.as_tensor(split.aug, dtype=p.dtype, device=p.device)
         out = model.bp(model.encode(r, y), head="af").cpu().numpy().astype(float)
     return data.denormalise_bp(out)
@@ -352,13 +357,20 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
     saved = meta["scales"]
     data = load_spinn_data(data_path, {"data": saved["data_config"]}, seed=saved["seed"])
     same = all(np.allclose(data.scales[k], saved[k], rtol=1e-9) for k in
-               ("resistance_scale", "bp_mean", "bp_scale", "aug_mean", "aug_sd"))
+               ("resistance_scale", "bp_mean", "bp_scale", "aug_mean", "aug_sd",
+                "signal_scales") if k in saved)
     data = use_scales(data, saved)
     splits = {"test": data.test, "test_subjects": data.test_subjects}
+    held = data.test_anatomies is not None and data.test_anatomies.n > 0
+    if held:
+        splits["test_anatomies"] = data.test_anatomies
     info: dict = {"model_dir": str(model_dir), "data": data.source, "same_data": bool(same),
                   "counts": data.scales["counts"], "units": {"bp": "mmHg", "velocity": "cm/s"},
                   "test_exclusive_subjects": sorted(set(data.test_subjects.subject.tolist())),
-                  "subject_key": saved["data_config"]["subject_key"], "seconds": {}}
+                  "subject_key": saved["data_config"]["subject_key"],
+                  "signals": data.signals, "seconds": {}}
+    if held:
+        info["test_exclusive_anatomies"] = sorted(set(data.test_anatomies.anatomy.tolist()))
     fit_config = (baseline_config or meta.get("config", {})) if baselines else None
     preds = _bp_predictions(model, meta, model_dir, data, splits, info, fit_config)
     t1 = time.perf_counter()
@@ -376,7 +388,7 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
         if s == "test":
             metrics.update(block)
         else:
-            metrics["test_subjects"] = block
+            metrics[s] = block
     info["figures"] = _figures(preds, splits, profiles, out_dir)
     info["seconds"]["total"] = time.perf_counter() - t0
     metrics["info"] = info
@@ -450,8 +462,9 @@ def _velocity_metrics(model, meta: dict, splits: dict, velocity_beats: int | Non
 def _figures(preds: dict, splits: dict, profiles: dict, out_dir: Path) -> dict:
     """Bland-Altman and error-histogram figures of the non-empty splits and the first test
     beat's velocity profiles; {figure: path}."""
-    groups = {("test split" if k == "test" else "test-exclusive subjects"):
-              (preds[k], split.bp) for k, split in splits.items() if split.n}
+    names = {"test": "test split", "test_subjects": "test-exclusive subjects",
+             "test_anatomies": "test-exclusive anatomies"}
+    groups = {names[k]: (preds[k], split.bp) for k, split in splits.items() if split.n}
     figs = {}
     if groups:
         figs["bland_altman"] = str(bland_altman_figure(groups, out_dir / "bland_altman.png",
@@ -469,7 +482,8 @@ def format_table(metrics: dict) -> str:
     """A plain-text table of the main metrics per model (test split, then test subjects)."""
     rows = ["split          model        n  SBP r2  DBP r2  SBP MAE+-SD    DBP MAE+-SD  "
             "  u_z RMS cm/s"]
-    for s, block in (("test", metrics), ("test_subjects", metrics.get("test_subjects", {}))):
+    for s, block in (("test", metrics), ("test_subjects", metrics.get("test_subjects", {})),
+                     ("test_anatomies", metrics.get("test_anatomies", {}))):
         for name, m in block.items():
             if not isinstance(m, dict) or "sbp_r2" not in m:
                 continue

@@ -62,16 +62,17 @@ def _mlp(sizes: list[int], act: type[nn.Module], last_act: bool = False) -> nn.S
 
 
 class Encoder(nn.Module):
-    """Resistance beat (B, L) + augmented data (B, k) -> encoding R^E (B, M)."""
+    """Signal beat (B, L), or (B, C, L) for C = ``n_signals`` channels, + augmented data
+    (B, k) -> encoding R^E (B, M)."""
 
-    def __init__(self, n_samples, n_aug, encoding, channels, kernel, width):
+    def __init__(self, n_samples, n_aug, encoding, channels, kernel, width, n_signals=1):
         super().__init__()
         pad, stride = kernel // 2, 2
         self.lengths = _conv_lengths(n_samples, len(channels), kernel, stride, pad)
         if self.lengths[-1] < 1:
             raise ValueError(f"n_samples = {n_samples} is too short for {len(channels)} "
                              f"stride-2 convolutions; allowed: >= {2 ** len(channels)}")
-        mods, c_in = [], 1
+        mods, c_in = [], n_signals
         for c in channels:
             mods += [nn.Conv1d(c_in, c, kernel, stride, pad), nn.ReLU()]
             c_in = c
@@ -79,21 +80,24 @@ class Encoder(nn.Module):
         self.flat = channels[-1] * self.lengths[-1]
         self.linear = _mlp([self.flat + n_aug, width, width, encoding], nn.ReLU)
 
-    def forward(self, resistance, aug):
-        h = self.conv(resistance[:, None, :]).flatten(1)
+    def forward(self, signal, aug):
+        x = signal[:, None, :] if signal.dim() == 2 else signal
+        h = self.conv(x).flatten(1)
         return self.linear(torch.cat([h, aug], dim=1))
 
 
 class Decoder(nn.Module):
-    """Encoding (B, M) -> reconstructed resistance beat (B, L): the encoder's mirror."""
+    """Encoding (B, M) -> reconstructed signal beat: the encoder's mirror; (B, L) for one
+    channel, (B, C, L) for ``n_signals`` = C > 1."""
 
-    def __init__(self, encoder: Encoder, encoding, channels, kernel, width):
+    def __init__(self, encoder: Encoder, encoding, channels, kernel, width, n_signals=1):
         super().__init__()
         pad, stride = kernel // 2, 2
         self.c0, self.l0 = channels[-1], encoder.lengths[-1]
+        self.n_signals = n_signals
         self.linear = _mlp([encoding, width, width, encoder.flat], nn.ReLU, last_act=True)
         mods = []
-        chans = list(channels[::-1]) + [1]
+        chans = list(channels[::-1]) + [n_signals]
         lengths = encoder.lengths[::-1]
         for i in range(len(channels)):
             l_in, l_out = lengths[i], lengths[i + 1]
@@ -106,7 +110,8 @@ class Decoder(nn.Module):
 
     def forward(self, code):
         h = self.linear(code).view(-1, self.c0, self.l0)
-        return self.deconv(h)[:, 0, :]
+        out = self.deconv(h)
+        return out[:, 0, :] if self.n_signals == 1 else out
 
 
 class SPINN(nn.Module):
@@ -125,7 +130,9 @@ class SPINN(nn.Module):
     the tag), ``time_series`` (K_t, default 0; exclusive with ``time_features``: the
     network reads r, z and the tag only and outputs, per field, the 2 K_t + 1 coefficients
     of a trigonometric series in t: exactly periodic fields, time derivatives through the
-    basis, no spectral bias in t; a departure from the paper's t input).
+    basis, no spectral bias in t; a departure from the paper's t input), ``n_signals`` (C,
+    default 1: the resistance; the encoder reads (B, C, L) signal beats, (B, L) when C is 1,
+    and the decoder reconstructs the same layout).
     """
 
     def __init__(self, n_samples: int, n_aug: int, encoding: int = 47, hidden: int = 100,
@@ -147,10 +154,15 @@ class SPINN(nn.Module):
         harmonics = options.pop("pressure_harmonics", None)
         harmonics = (n_samples - 1) // 2 if harmonics is None else harmonics
         conditioning = options.pop("pressure_conditioning", 0)
+        n_signals = options.pop("n_signals", 1)
         if options:
             raise ValueError(f"unknown SPINN option(s) {sorted(options)}; allowed: channels, "
                              "kernel, width, af_width, z_length, seed, time_features, "
-                             "pressure_harmonics, pressure_conditioning, time_series")
+                             "pressure_harmonics, pressure_conditioning, time_series, "
+                             "n_signals")
+        if isinstance(n_signals, bool) or not isinstance(n_signals, int) or n_signals < 1:
+            raise ValueError(f"n_signals = {n_signals!r} is outside the allowed range: "
+                             "integer >= 1")
         if isinstance(time_series, bool) or not isinstance(time_series, int) or time_series < 0:
             raise ValueError(f"time_series = {time_series!r} is outside the allowed range: "
                              "integer >= 0")
@@ -175,7 +187,7 @@ class SPINN(nn.Module):
                         "af_width": af_width, "z_length": z_length, "seed": seed,
                         "time_features": time_features, "pressure_harmonics": harmonics,
                         "pressure_conditioning": conditioning, "time_series": time_series,
-                        "hidden": hidden, "layers": layers}
+                        "hidden": hidden, "layers": layers, "n_signals": n_signals}
         self.n_samples, self.n_aug, self.encoding = n_samples, n_aug, encoding
         self.z_length = z_length
         self.code_size = encoding + n_aug
@@ -188,8 +200,9 @@ class SPINN(nn.Module):
         n_out = 3 * (2 * time_series + 1) if time_series else 3
         gen_state = torch.random.get_rng_state()
         torch.manual_seed(int(seed))
-        self.encoder = Encoder(n_samples, n_aug, encoding, channels, kernel, width)
-        self.decoder = Decoder(self.encoder, encoding, channels, kernel, width)
+        self.n_signals = n_signals
+        self.encoder = Encoder(n_samples, n_aug, encoding, channels, kernel, width, n_signals)
+        self.decoder = Decoder(self.encoder, encoding, channels, kernel, width, n_signals)
         self.af = _mlp([encoding, af_width, af_width, af_width, n_samples], nn.ReLU)
         self.pinn = _mlp([2 + n_time + self.code_size + n_cond] + [hidden] * layers + [n_out],
                          nn.Tanh)
@@ -204,11 +217,12 @@ class SPINN(nn.Module):
 
     # -- signal encoder component --------------------------------------------------------
     def encode(self, resistance, aug):
-        """Normalised resistance (B, L) and augmented inputs (B, k) -> tag [R^E, y] (B, M+k)."""
+        """Normalised signal (B, L), or (B, C, L) for C channels, and augmented inputs (B, k)
+        -> tag [R^E, y] (B, M+k)."""
         return torch.cat([self.encoder(resistance, aug), aug], dim=1)
 
     def reconstruct(self, code):
-        """Tag (B, M+k) -> reconstructed normalised resistance (B, L) (decoder)."""
+        """Tag (B, M+k) -> reconstructed normalised signal (B, L), or (B, C, L) (decoder)."""
         return self.decoder(code[:, :self.encoding])
 
     def af_bp(self, code):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .data import normalise_resistance
+from .data import normalise_signals, signal_input
 from .model import SPINN
 from .physics import Scales
 
@@ -43,7 +43,8 @@ def predict(model: SPINN, meta: dict, split, fields_at: dict | None = None,
     sc = Scales.from_json(meta["physics"])
     norm = meta["normalisation"]
     n = split.n
-    res = normalise_resistance(split.resistance, norm["resistance_scale"])
+    res = normalise_signals(signal_input(split, norm.get("signals", ["resistance"])),
+                            norm.get("signal_scales", [norm["resistance_scale"]]))
     out = {"bp": np.empty((n, model.n_samples))}
     with torch.no_grad():
         for i in range(0, n, chunk):

@@ -153,7 +153,7 @@ def build_model(cfg: dict, data, scales: Scales) -> SPINN:
                  time_features=m["time_features"],
                  pressure_harmonics=m["pressure_harmonics"] or None,
                  pressure_conditioning=m["pressure_conditioning"],
-                 time_series=m["time_series"])
+                 time_series=m["time_series"], n_signals=len(data.signals))
 
 
 def set_output_scales(model: SPINN, beats: Beats | None, grid: Grid, data,
@@ -184,6 +184,8 @@ def model_meta(cfg: dict, data, scales: Scales, grid: Grid, model: SPINN, dev) -
             "sizes": model.sizes(), "grid": {"n_r": grid.n_r, "n_z": grid.n_z,
                                              "n_t": grid.n_t, "z_length": grid.z_length},
             "normalisation": {"resistance_scale": float(data.scales["resistance_scale"]),
+                              "signals": data.signals,
+                              "signal_scales": [float(v) for v in data.signal_scales],
                               "bp_mean": float(data.scales["bp_mean"]),
                               "bp_scale": float(data.scales["bp_scale"])},
             "source": data.source, "device": str(dev)}
