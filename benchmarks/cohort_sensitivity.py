@@ -52,11 +52,12 @@ def main(argv=None) -> int:
     writer = csv.DictWriter(text, fieldnames=list(rows[0]))
     writer.writeheader()
     writer.writerows(rows)
-    write_atomically(out / "sensitivity.csv", text.getvalue())
+    write_atomically(out / "sensitivity.csv", lambda tmp: Path(tmp).write_text(text.getvalue()))
     meta = {"sex": a.sex, "step_sd": a.step_sd, "skin": a.skin, "contact": a.contact,
             "order": a.order, "resolution": options.resolution, "rows": rows,
             "wall_s": round(time.time() - t0, 1)}
-    write_atomically(out / "sensitivity.json", json.dumps(meta, indent=2) + "\n")
+    body = json.dumps(meta, indent=2) + "\n"
+    write_atomically(out / "sensitivity.json", lambda tmp: Path(tmp).write_text(body))
     for r in rows:
         print(f"{r['case']:20s} R {r['R_ohm']:8.3f} ({r.get('d_R_percent', 0):+6.2f} %)  "
               f"X {r['X_ohm']:7.3f}  p2p {r['p2p_R_mohm']:7.2f} mohm "
