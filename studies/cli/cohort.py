@@ -43,9 +43,9 @@ def _cmd_cohort(args) -> int:
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
     cores = 1 if args.scheduler else (args.workers or os.cpu_count() or 1)
-    # the per-member estimate is for this 2-core machine
+    # CPU seconds per member (this machine's), one member per worker
     check_size("--n", options.n, bytes_each=0.0,
-               seconds_each=options.seconds_per_member() * 2 / max(2, cores), force=args.force)
+               seconds_each=options.seconds_per_member() / cores, force=args.force)
     log = stage_logger(args.quiet)
     summary, paths = run_cohort(options, args.out, args.store, args.scheduler, args.workers,
                                 progress=not args.quiet, log=log)

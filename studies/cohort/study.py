@@ -25,8 +25,11 @@ METHOD_VERSION = 1
 MONTAGE = "smartwatch"
 SOURCES = ("abp", "generator")
 MAX_BEATS = 100_000
-#: seconds per member on this 2-core machine by estimate (mesh, P2 solves, surrogate, beats)
-SECONDS_PER_MEMBER = {"quick": 30.0, "default": 90.0, "fine": 900.0}
+#: CPU seconds per member at P2 (mesh, 3 morphs, 9 reduced-basis values, one check, beats),
+#: measured on this 2-core machine (docs/measured.md, "Cost"); fine: by its size, not measured
+SECONDS_PER_MEMBER = {"quick": 540.0, "default": 1150.0, "fine": 3000.0}
+#: P1's cost as a fraction of P2's (quick: 100 s against 533 s)
+P1_COST = 0.2
 #: members' p2p below this (mohm) sit under the measurement pipeline's beat rejection floor
 #: (beats with peak-to-peak R < 7 mohm or > 1 ohm are rejected, paper L1582-1606)
 P2P_FLOOR_MOHM = 7.0
@@ -85,7 +88,7 @@ class CohortOptions:
 
     def seconds_per_member(self) -> float:
         per = SECONDS_PER_MEMBER.get(self.resolution, SECONDS_PER_MEMBER["fine"])
-        return per * (1.0 if self.order == 2 else 0.25)
+        return per * (1.0 if self.order == 2 else P1_COST)
 
 
 def anatomy_digest(anatomy) -> str:
