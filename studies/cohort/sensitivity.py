@@ -26,18 +26,13 @@ GROUPS = {
 }
 #: the watch's move off the radial artery (m, around the wrist) of the placement case
 WATCH_OFFSET = 5 * MM
-_FIELD_OF = {"wrist_circumference_cm": "wrist_circumference",
-             "radial_depth_mm": "radial_depth", "radial_major_diameter_mm":
-             "radial_major_diameter", "radial_minor_diameter_mm": "radial_minor_diameter",
-             "ulnar_depth_mm": "ulnar_depth", "ulnar_major_diameter_mm": "ulnar_major_diameter",
-             "ulnar_minor_diameter_mm": "ulnar_minor_diameter",
-             "dermis_thickness_mm": "dermis_thickness", "bmi": "bmi"}
 
 
 def distributions(sex: str, spec: CohortSpec | None = None) -> dict:
     """{Member field: `Distribution`} of ``sex``."""
     table = (spec or CohortSpec()).distributions[sex]
-    return {_FIELD_OF[name]: d for name, d in table.items()}
+    # the table's names are the Member fields with their print unit appended
+    return {name.removesuffix("_cm").removesuffix("_mm"): d for name, d in table.items()}
 
 
 def nominal_member(sex: str = "female", spec: CohortSpec | None = None,

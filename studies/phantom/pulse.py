@@ -274,6 +274,13 @@ def check_errors(points, z_fem, z_sur, scale: float | None = None) -> dict:
     return out
 
 
+def stored_check_errors(checks: dict, scale: float) -> dict:
+    """`check_errors` of a stored record's ``checks`` against ``scale`` (ohm)."""
+    pts = np.column_stack([checks["radius"], checks["sigma"]]).reshape(-1, 2)
+    return check_errors(pts, np.asarray(checks["R_fem"]) + 1j * np.asarray(checks["X_fem"]),
+                        np.asarray(checks["R_sur"]) + 1j * np.asarray(checks["X_sur"]), scale)
+
+
 def surrogate_box(radius, sigma, r0: float) -> tuple[tuple, tuple]:
     """(radius_range, sigma_range) covering the beats' ``radius`` and ``sigma`` arrays,
     snapped outward to the lattice (``RADIUS_STEP`` r0 about r0, ``SIGMA_STEP`` S/m)."""
@@ -534,10 +541,8 @@ def phantom_pulse(anatomy, montage_name: str = MONTAGE, config: str = "a",
              **pulse_components(sur, drive["radius"], drive["sigma_blood"])}
     checks = res["checks"]
     scale = stats["p2p_R_mohm_mean"] * 1e-3
-    error = float("nan") if not scale > 0 else check_errors(
-        np.column_stack([checks["radius"], checks["sigma"]]).reshape(-1, 2),
-        np.array(checks["R_fem"]) + 1j * np.array(checks["X_fem"]),
-        np.array(checks["R_sur"]) + 1j * np.array(checks["X_sur"]), scale)["max_rel_error"]
+    error = (stored_check_errors(checks, scale)["max_rel_error"] if scale > 0
+             else float("nan"))
     return {**stats, "surrogate_max_rel_error": error, "surrogate": sur.record(),
             "tets": res.get("tetrahedra"), "dofs": res.get("dofs"),
             "mesh_s": res.get("mesh_s"), "grid_s": res.get("grid_s"),
@@ -607,11 +612,7 @@ def run_pulse(inputs: PulseInputs, out, store=None, progress: bool = False, log=
     stats = {**beat_statistics(z, drive["pressure"]),
              **pulse_components(sur, drive["radius"], drive["sigma_blood"])}
     scale = stats["p2p_R_mohm_mean"] * 1e-3
-    ch = res["checks"]
-    checks = check_errors(np.column_stack([ch["radius"], ch["sigma"]]) if ch["radius"]
-                          else np.zeros((0, 2)),
-                          np.asarray(ch["R_fem"]) + 1j * np.asarray(ch["X_fem"]),
-                          np.asarray(ch["R_sur"]) + 1j * np.asarray(ch["X_sur"]), scale)
+    checks = stored_check_errors(res["checks"], scale)
     summary = _summary(inputs, stats, checks, res, drive, radius_range, sigma_range, run,
                        time.perf_counter() - t0)
     ds = _dataset(z, drive, summary)
