@@ -1,9 +1,11 @@
 """``wrist-bioz spinn ...``: train, evaluate, and a tiny test dataset (registered on the
 main parser through the ``wrist_bioz.commands`` entry point: studies never imports spinn).
 
-* ``spinn train CONFIG.toml --data FILE [FILE ...] --out DIR [--device cpu|cuda]
-  [--no-resume] [--no-evaluate]``: `spinn.train.train`, then `spinn.evaluate.evaluate`;
-* ``spinn evaluate --model DIR --data FILE [FILE ...]``: DIR/metrics.json and the figures;
+* ``spinn train CONFIG.toml --data FILE [FILE ...] --out DIR [--set KEY=VALUE ...]
+  [--external NAME=FILE ...] [--device cpu|cuda] [--no-resume] [--no-evaluate]``:
+  `spinn.train.train`, then `spinn.evaluate.evaluate`;
+* ``spinn evaluate --model DIR --data FILE [FILE ...] [--external NAME=FILE ...]``:
+  DIR/metrics.json and the figures (external test sets: block ``external``);
 * ``spinn tiny-data --out FILE.nc``: a small synthetic dataset for trying the pipeline.
 
 Everything is checked before any training: the config (TOML; unknown keys are errors naming
@@ -12,17 +14,45 @@ the key), the data files, the output folder and the device; a bad value is one
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from studies.io import check_output_file, check_output_folder
 
 
-def load_config(path) -> dict:
+def apply_overrides(config: dict, items) -> dict:
+    """``config`` with ``--set KEY=VALUE`` items applied: KEY a dotted path (``seed``,
+    ``data.n_test_anatomies``), VALUE a TOML value (``4``, ``"x"``, ``["resistance"]``)."""
+    import tomllib
+
+    out = json.loads(json.dumps(config))
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts):
+            raise ValueError(f"--set = {item!r}; allowed: KEY=VALUE, e.g. seed=1 or "
+                             "data.n_test_anatomies=4")
+        try:
+            v = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            raise ValueError(f"--set = {item!r}: {value.strip()!r} is not a TOML value "
+                             "(strings in double quotes)") from None
+        table = out
+        for k in parts[:-1]:
+            table = table.setdefault(k, {})
+            if not isinstance(table, dict):
+                raise ValueError(f"--set = {item!r}: {k!r} is not a table of the config")
+        table[parts[-1]] = v
+    return out
+
+
+def load_config(path, overrides=None) -> dict:
     """Read and validate a TOML configuration (``[data]``, ``[baselines]`` here; the model
-    and training sections by `spinn.config.check_config`)."""
+    and training sections by `spinn.config.check_config`), with ``--set`` ``overrides``
+    (`apply_overrides`) applied before the checks."""
     from studies.io import read_toml
 
-    config = read_toml(path, "config")
+    config = apply_overrides(read_toml(path, "config"), overrides)
     from .baselines import check_baseline_config  # torch: after the cheap checks
     from .config import check_config
     from .data import check_data_config
@@ -60,8 +90,9 @@ def _cmd_train(args) -> int:
     from .evaluate import evaluate
 
     check_data_paths(args.data)                         # exist, before anything else
+    external = parse_external(args.external)
     out = check_output_folder(args.out)
-    config = load_config(args.config)
+    config = load_config(args.config, args.set)
     seed = config_seed(config)
     _check_device(args.device)
     data = load_spinn_data(args.data, config, seed=seed)
@@ -77,7 +108,7 @@ def _cmd_train(args) -> int:
                       device=args.device, log=log)
     print(f"model: {model_dir}")
     if not args.no_evaluate:
-        evaluate(model_dir, args.data, baseline_config=config, log=print)
+        evaluate(model_dir, args.data, baseline_config=config, log=print, external=external)
         print(f"metrics: {Path(model_dir) / 'metrics.json'}")
     return 0
 
@@ -98,10 +129,25 @@ def _cmd_evaluate(args) -> int:
     out = Path(args.out) if args.out else None
     if out is not None and not out.is_dir():
         raise ValueError(f"--out = {str(out)!r} is not an existing folder")
+    external = parse_external(args.external)
     evaluate(model, args.data, out_dir=out, baselines=not args.no_baselines,
-             velocity_beats=args.velocity_beats, log=print)
+             velocity_beats=args.velocity_beats, log=print, external=external)
     print(f"metrics: {model / 'metrics.json'}")
     return 0
+
+
+def parse_external(items) -> dict:
+    """``--external NAME=FILE[,FILE ...]`` items -> {name: [files]}, the files checked."""
+    from .data import check_data_paths
+
+    out: dict = {}
+    for item in items or ():
+        name, sep, files = item.partition("=")
+        if not sep or not name or not files or ":" in name or "/" in name or name in out:
+            raise ValueError(f"--external = {item!r}; allowed: NAME=FILE[,FILE ...] with a "
+                             "new NAME without ':' or '/'")
+        out[name] = check_data_paths(files.split(","))
+    return out
 
 
 def _cmd_tiny(args) -> int:
@@ -132,6 +178,11 @@ def add_commands(sub) -> None:
                     help="dataset NetCDF file(s) written by `wrist-bioz dataset`")
     tr.add_argument("--out", required=True, help="output folder (checkpoint.pt, model.pt, "
                                                  "model.json, losses.csv, metrics.json)")
+    tr.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                    help="override a config value (dotted key, TOML value), repeatable: "
+                         "--set seed=1 --set data.n_test_anatomies=4")
+    tr.add_argument("--external", nargs="+", default=None, metavar="NAME=FILE[,FILE]",
+                    help="external test sets for the evaluation (as spinn evaluate)")
     tr.add_argument("--device", default=None, choices=("cpu", "cuda"),
                     help="default: CUDA when present, else CPU")
     tr.add_argument("--no-resume", action="store_true",
@@ -150,6 +201,10 @@ def add_commands(sub) -> None:
     ev.add_argument("--velocity-beats", type=int, default=None,
                     help="beats of each split compared with the forward model's velocity, "
                          "evenly spaced (default: all; 0: none)")
+    ev.add_argument("--external", nargs="+", default=None, metavar="NAME=FILE[,FILE]",
+                    help="test sets built apart from the training data (e.g. the "
+                         "one-parameter biological-variability sets): every beat, with the "
+                         "model's filters and normalisation; metrics block 'external'")
     ev.set_defaults(run=_cmd_evaluate)
 
     tiny = ssub.add_parser("tiny-data", help="small synthetic dataset (generator beats, "

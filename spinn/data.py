@@ -609,6 +609,47 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
                      phase=d["phase"])
 
 
+def load_external_split(path, scales: dict) -> tuple[BeatSplit, dict]:
+    """Every beat of dataset file(s) ``path`` as one split, preprocessed with a trained
+    model's constants (``scales``, its ``SpinnData.scales``): its PCA filters with their
+    training thresholds (a beat above one is dropped and counted), its channels' means in
+    y, y standardised with its training means and sds.  For test sets built apart from the
+    training data (e.g. the one-parameter biological-variability sets); returns (split,
+    counts)."""
+    cfg = dict(scales["data_config"])
+    paths = check_data_paths(path)
+    d = _read(paths, {**cfg, "test_anatomies": [], "n_test_anatomies": 0})
+    n = d["bp"].shape[0]
+    sig = np.stack([d[s] for s in cfg["signals"]], axis=1)
+    bp = d["bp"].copy()
+    keep = np.ones(n, bool)
+    dropped = {}
+    items = [(s, sig[:, i]) for i, s in enumerate(cfg["signals"])]
+    for name, x in (*items, ("bp", bp)):
+        rec = scales["pca"].get(name)
+        if rec is None:
+            continue
+        filt = PCAFilter.from_json(rec)
+        out = keep & (filt.error(x) > rec["threshold"])
+        dropped[name] = int(out.sum())
+        keep &= ~out
+        if cfg["project"]:
+            x[:] = filt.reconstruct(x)
+    res = sig[:, cfg["signals"].index("resistance")] if "resistance" in cfg["signals"] \
+        else d["resistance"]
+    means = [res.mean(axis=1) if s == "resistance" else sig[:, i].mean(axis=1)
+             for i, s in enumerate(cfg["signals"])]
+    aug_raw = np.column_stack([d["period"], *means, *[d[m] for m in cfg["metadata"]]])
+    aug = (aug_raw - np.asarray(scales["aug_mean"])) / np.asarray(scales["aug_sd"])
+    rows = np.arange(n)
+    whole = BeatSplit(res, bp, d["period"], res.mean(axis=1), aug,
+                      d[cfg["subject_key"]].astype(str), d["beat_index"], d["record"], rows,
+                      dict(d["hemodynamics"]), sig, d["anatomy"])
+    counts = {"beats_in_files": int(n), "kept": int(keep.sum()), "dropped_by_filter": dropped,
+              "sources": [str(p) for p in paths]}
+    return whole.take(keep), counts
+
+
 # -- tiny synthetic dataset for tests and the quick configuration ----------------------------
 
 def tiny_dataset(path, n_beats: int = 120, seed: int = 0, n_subjects: int = 6,

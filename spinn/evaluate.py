@@ -30,7 +30,7 @@ import numpy as np
 
 from analytic.units import MMHG
 
-from .data import BeatSplit, SpinnData, load_spinn_data
+from .data import BeatSplit, SpinnData, check_data_paths, load_external_split, load_spinn_data
 
 #: the keys every model's block of metrics.json has (issue 8)
 METRIC_KEYS = ("sbp_r2", "dbp_r2", "sbp_mae", "sbp_sd", "dbp_mae", "dbp_sd",
@@ -38,6 +38,8 @@ METRIC_KEYS = ("sbp_r2", "dbp_r2", "sbp_mae", "sbp_sd", "dbp_mae", "dbp_sd",
 #: the fixed velocity grid: radii as fractions of the mean radius, times per period
 VELOCITY_R_OVER_A = tuple(np.linspace(0.0, 0.9, 7).round(6).tolist())
 VELOCITY_N_T = 16
+#: prefix of the external test sets' split names inside `evaluate`
+EXTERNAL = "external:"
 
 
 def _finite(x) -> float | None:
@@ -136,6 +138,21 @@ def _groups(groups) -> list[tuple[str, dict, np.ndarray]]:
     return out
 
 
+def _bland_altman_panel(ax, a, b, label: str, head: str) -> None:
+    """Predicted ``a`` - reference ``b`` (mmHg) against their mean, with the mean error and
+    the 95 % limits of agreement (in the title too)."""
+    diff, mean = a - b, 0.5 * (a + b)
+    ax.scatter(mean, diff, s=8 if diff.size < 500 else 3, alpha=0.6, lw=0, color="tab:blue")
+    if diff.size > 1:
+        me, sd = diff.mean(), diff.std(ddof=1)
+        for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
+            ax.axhline(y, color="k", ls=ls, lw=0.8)
+        head += f"\nME {me:.2f}, LOA [{me - 1.96 * sd:.2f}, {me + 1.96 * sd:.2f}] mmHg"
+    ax.set_title(head, fontsize=7)
+    ax.set_xlabel(f"mean of predicted and reference {label} (mmHg)", fontsize=7)
+    ax.set_ylabel("predicted - reference (mmHg)", fontsize=7)
+
+
 def bland_altman_figure(groups: dict, path, title: str = "") -> Path:
     """Bland-Altman plots of predicted vs reference beats: ``groups`` maps a label (e.g.
     "test split") to (``{model: pred}``, ``ref``), beats (n, L) in Pa; rows: models,
@@ -151,26 +168,44 @@ def bland_altman_figure(groups: dict, path, title: str = "") -> Path:
         for i, name in enumerate(models):
             for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
                 ax = axes[i, 2 * g + j]
-                a, b = f(preds[name], axis=1), f(ref, axis=1)
-                diff, mean = a - b, 0.5 * (a + b)
-                ax.scatter(mean, diff, s=8 if diff.size < 500 else 3, alpha=0.6, lw=0,
-                           color="tab:blue")
-                head = f"{glabel}: {name} {label}"
-                if diff.size > 1:
-                    me, sd = diff.mean(), diff.std(ddof=1)
-                    for y, ls in ((me, "-"), (me - 1.96 * sd, "--"), (me + 1.96 * sd, "--")):
-                        ax.axhline(y, color="k", ls=ls, lw=0.8)
-                    head += f"\nME {me:.2f}, LOA [{me - 1.96 * sd:.2f}, " \
-                            f"{me + 1.96 * sd:.2f}] mmHg"
-                ax.set_title(head, fontsize=7)
-                ax.set_xlabel(f"mean of predicted and reference {label} (mmHg)", fontsize=7)
-                ax.set_ylabel("predicted - reference (mmHg)", fontsize=7)
+                _bland_altman_panel(ax, f(preds[name], axis=1), f(ref, axis=1), label,
+                                    f"{glabel}: {name} {label}")
                 ax.tick_params(labelsize=6)
                 ax.ticklabel_format(useOffset=False)
     if title:
         fig.suptitle(title, fontsize=9)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1 / len(models) + 0.02,
                         top=1 - 0.12 / len(models) - 0.02, wspace=0.3, hspace=0.6)
+    return _save(fig, Path(path))
+
+
+def prediction_figure(groups: dict, path, model: str = "spinn", title: str = "") -> Path:
+    """One model's predicted against reference SBP and DBP (with r2, MAE +- SD and the
+    identity line) and their Bland-Altman plots: one row per group of ``groups`` (as
+    `bland_altman_figure`), four columns."""
+    plt = _plt()
+    gs = _groups(groups)
+    fig, axes = plt.subplots(len(gs), 4, figsize=(17, 3.4 * len(gs)), squeeze=False)
+    for g, (glabel, preds, ref) in enumerate(gs):
+        for j, (label, f) in enumerate((("SBP", np.max), ("DBP", np.min))):
+            a, b = f(preds[model], axis=1), f(ref, axis=1)
+            ax = axes[g, j]
+            ax.scatter(b, a, s=6 if a.size < 500 else 2, alpha=0.5, lw=0, color="tab:blue")
+            lo, hi = float(min(a.min(), b.min())), float(max(a.max(), b.max()))
+            ax.plot([lo, hi], [lo, hi], color="k", lw=0.8)
+            e = np.abs(a - b)
+            ax.set_title(f"{glabel}: {model} {label} ({a.size} beats)\nr2 {r2_score(b, a):.3f},"
+                         f" MAE {e.mean():.2f} +- {e.std():.2f} mmHg", fontsize=7)
+            ax.set_xlabel(f"reference {label} (mmHg)", fontsize=7)
+            ax.set_ylabel(f"predicted {label} (mmHg)", fontsize=7)
+            _bland_altman_panel(axes[g, 2 + j], a, b, label,
+                                f"{glabel}: {model} {label}, Bland-Altman")
+        for ax in axes[g]:
+            ax.tick_params(labelsize=6)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.12 / len(gs) + 0.02,
+                        top=1 - 0.1 / len(gs) - 0.02, wspace=0.28, hspace=0.6)
     return _save(fig, Path(path))
 
 
@@ -338,19 +373,24 @@ def velocity_z_grid(meta: dict, model) -> np.ndarray:
 
 def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
              velocity_beats: int | None = None, baseline_config: dict | None = None,
-             log=print) -> dict:
+             log=print, external: dict | None = None) -> dict:
     """Evaluate the model in ``model_dir`` (written by `spinn.train.train`) on the test split
     and test-exclusive subjects of ``data_path`` (one dataset file or a list); writes
     ``model_dir/metrics.json`` and the figures (in ``out_dir``, default ``model_dir``) and
     returns the metrics.  ``velocity_beats``: beats of each split on the velocity grid (None:
     all; N: N evenly spaced, `velocity_beat_indices`; 0: no velocity metric);
     ``baseline_config``: a config whose ``[baselines]`` table sets the baselines (default:
-    that of the model's config, else `spinn.baselines.BASELINE_DEFAULTS`)."""
+    that of the model's config, else `spinn.baselines.BASELINE_DEFAULTS`); ``external``:
+    {name: dataset file(s)} of test sets built apart from the training data, every beat
+    preprocessed with the model's constants (`spinn.data.load_external_split`), reported in
+    the block ``external`` (with ``spinn_unseen_beats``: the sPINN on the beats whose source
+    beat is not in the training split, `unseen_beats`) and ``external_prediction.png``."""
     from .predict import load_model
 
     model_dir = Path(model_dir)
     out_dir = Path(out_dir) if out_dir is not None else model_dir
     _check_evaluate_args(model_dir, out_dir, velocity_beats)
+    external = check_external(external)
     t0 = time.perf_counter()
     model, meta = load_model(model_dir)
     model.eval()
@@ -371,6 +411,10 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
                   "signals": data.signals, "seconds": {}}
     if held:
         info["test_exclusive_anatomies"] = sorted(set(data.test_anatomies.anatomy.tolist()))
+    if external:
+        info["external"] = {}
+    for name, paths in external.items():
+        splits[EXTERNAL + name], info["external"][name] = load_external_split(paths, saved)
     fit_config = (baseline_config or meta.get("config", {})) if baselines else None
     preds = _bp_predictions(model, meta, model_dir, data, splits, info, fit_config)
     t1 = time.perf_counter()
@@ -387,6 +431,14 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
             block[name] = m
         if s == "test":
             metrics.update(block)
+        elif s.startswith(EXTERNAL):
+            name = s[len(EXTERNAL):]
+            unseen = unseen_beats(split, data.train)
+            info["external"][name]["beats_unseen_in_training"] = int(unseen.sum())
+            if unseen.any():
+                block["spinn_unseen_beats"] = bp_metrics(preds[s]["spinn"][unseen],
+                                                         split.bp[unseen])
+            metrics.setdefault("external", {})[name] = block
         else:
             metrics[s] = block
     info["figures"] = _figures(preds, splits, profiles, out_dir)
@@ -411,6 +463,30 @@ def _check_evaluate_args(model_dir: Path, out_dir: Path, velocity_beats) -> None
             velocity_beats, int) or velocity_beats < 0):
         raise ValueError(f"velocity_beats = {velocity_beats!r} is outside the allowed range: "
                          "None (all beats) or an integer >= 0")
+
+
+def unseen_beats(split: BeatSplit, train: BeatSplit) -> np.ndarray:
+    """(n,) bool: the beats of ``split`` whose source beat (record, beat index) is not in
+    ``train`` (an external set may reuse training BP beats with new parameters, as the
+    paper's biological-variability test sets do)."""
+    seen = set(zip(train.record.tolist(), train.beat_index.tolist()))
+    return np.array([(r, int(b)) not in seen for r, b in
+                     zip(split.record.tolist(), split.beat_index.tolist())], bool)
+
+
+def check_external(external) -> dict:
+    """``external`` ({name: file or files}, or None) with its files checked to exist."""
+    if not external:
+        return {}
+    if not isinstance(external, dict):
+        raise ValueError(f"external = {external!r}; allowed: {{name: dataset file(s)}}")
+    out = {}
+    for name, paths in external.items():
+        if not isinstance(name, str) or not name or ":" in name or "/" in name:
+            raise ValueError(f"external name {name!r}; allowed: a non-empty name without "
+                             "':' or '/'")
+        out[name] = check_data_paths(paths)
+    return out
 
 
 def _bp_predictions(model, meta: dict, model_dir: Path, data: SpinnData, splits: dict,
@@ -464,8 +540,18 @@ def _figures(preds: dict, splits: dict, profiles: dict, out_dir: Path) -> dict:
     beat's velocity profiles; {figure: path}."""
     names = {"test": "test split", "test_subjects": "test-exclusive subjects",
              "test_anatomies": "test-exclusive anatomies"}
-    groups = {names[k]: (preds[k], split.bp) for k, split in splits.items() if split.n}
+    groups = {names[k]: (preds[k], split.bp) for k, split in splits.items()
+              if split.n and k in names}
     figs = {}
+    if groups:
+        figs["prediction"] = str(prediction_figure(groups, out_dir / "prediction.png",
+                                                   title="sPINN: predicted vs reference"))
+    ext = {k[len(EXTERNAL):]: (preds[k], split.bp) for k, split in splits.items()
+           if split.n and k.startswith(EXTERNAL)}
+    if ext:
+        figs["external_prediction"] = str(prediction_figure(
+            ext, out_dir / "external_prediction.png",
+            title="sPINN on the external test sets: predicted vs reference"))
     if groups:
         figs["bland_altman"] = str(bland_altman_figure(groups, out_dir / "bland_altman.png",
                                                        "Bland-Altman"))
@@ -482,8 +568,10 @@ def format_table(metrics: dict) -> str:
     """A plain-text table of the main metrics per model (test split, then test subjects)."""
     rows = ["split          model        n  SBP r2  DBP r2  SBP MAE+-SD    DBP MAE+-SD  "
             "  u_z RMS cm/s"]
-    for s, block in (("test", metrics), ("test_subjects", metrics.get("test_subjects", {})),
-                     ("test_anatomies", metrics.get("test_anatomies", {}))):
+    blocks = [("test", metrics), ("test_subjects", metrics.get("test_subjects", {})),
+              ("test_anatomies", metrics.get("test_anatomies", {})),
+              *metrics.get("external", {}).items()]
+    for s, block in blocks:
         for name, m in block.items():
             if not isinstance(m, dict) or "sbp_r2" not in m:
                 continue
