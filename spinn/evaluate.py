@@ -205,7 +205,7 @@ def prediction_figure(groups: dict, path, model: str = "spinn", title: str = "")
     if title:
         fig.suptitle(title, fontsize=9)
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.12 / len(gs) + 0.02,
-                        top=1 - 0.1 / len(gs) - 0.02, wspace=0.28, hspace=0.6)
+                        top=1 - 0.22 / len(gs) - 0.02, wspace=0.28, hspace=0.6)
     return _save(fig, Path(path))
 
 
