@@ -436,8 +436,9 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
             unseen = unseen_beats(split, data.train)
             info["external"][name]["beats_unseen_in_training"] = int(unseen.sum())
             if unseen.any():
-                block["spinn_unseen_beats"] = bp_metrics(preds[s]["spinn"][unseen],
-                                                         split.bp[unseen])
+                block["spinn_unseen_beats"] = {**bp_metrics(preds[s]["spinn"][unseen],
+                                                            split.bp[unseen]),
+                                               "velocity_rmse_cm_s": None}
             metrics.setdefault("external", {})[name] = block
         else:
             metrics[s] = block
@@ -579,5 +580,5 @@ def format_table(metrics: dict) -> str:
             rows.append(f"{s:14s} {name:10s} {m['n']:4d} {f(m['sbp_r2'])}  {f(m['dbp_r2'])}  "
                         f"{f(m['sbp_mae'], 5, 2)}+-{f(m['sbp_sd'], 5, 2)}  "
                         f"{f(m['dbp_mae'], 5, 2)}+-{f(m['dbp_sd'], 5, 2)}  "
-                        f"{f(m['velocity_rmse_cm_s'], 8, 3)}")
+                        f"{f(m.get('velocity_rmse_cm_s'), 8, 3)}")
     return "\n".join(rows)

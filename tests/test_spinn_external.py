@@ -11,6 +11,7 @@ from test_spinn_evaluate import _StandIn
 
 from analytic.units import MMHG
 from spinn.data import PCAFilter, load_external_split, load_spinn_data, tiny_dataset
+from spinn.evaluate import METRIC_KEYS
 from studies.cli import main
 
 CONFIG = {"data": {"n_test_subjects": 1, "metadata": ["young_modulus"]},
@@ -97,8 +98,11 @@ def test_evaluate_reports_each_external_set(files, tmp_path, monkeypatch):
     train, other = files
     model_dir = _stand_in_model(monkeypatch, tmp_path, train)
     from spinn.evaluate import evaluate
-    m = evaluate(model_dir, train, velocity_beats=0, log=None,
+    lines = []
+    m = evaluate(model_dir, train, velocity_beats=0, log=lines.append,
                  external={"other": other, "again": [other]})
+    table = lines[-1].splitlines()
+    assert any(r.startswith("other ") and " spinn " in r for r in table)
     assert set(m["external"]) == {"other", "again"}
     block = m["external"]["other"]
     assert {"spinn", "encoder_af", "linear", "mlp"} <= set(block)
@@ -110,6 +114,8 @@ def test_evaluate_reports_each_external_set(files, tmp_path, monkeypatch):
     unseen = m["info"]["external"]["other"]["beats_unseen_in_training"]
     assert 0 <= unseen <= block["spinn"]["n"]
     assert ("spinn_unseen_beats" in block) == (unseen > 0)
+    for b in block.values():
+        assert set(METRIC_KEYS) <= set(b)
     for f in ("prediction.png", "external_prediction.png"):
         assert (model_dir / f).read_bytes()[:4] == b"\x89PNG"
 
