@@ -41,3 +41,21 @@ def test_train_refuses_a_bad_override_before_any_work(tmp_path, capsys):
               "--set", "train.phase1_epochs=-1"])
     assert exc.value.code == 2 and "phase1_epochs" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_every_shipped_config_loads():
+    from pathlib import Path
+    configs = sorted((Path(__file__).resolve().parents[1] / "spinn" / "configs").glob("*.toml"))
+    assert {p.name for p in configs} >= {"quick.toml", "quick-rx.toml", "cpu.toml", "study.toml"}
+    for p in configs:
+        load_config(p)
+
+
+def test_study_config_is_cpu_config_with_less_physics_training():
+    cpu, study = load_config("spinn/configs/cpu.toml"), load_config("spinn/configs/study.toml")
+    differ = {k for k in cpu["train"] if cpu["train"][k] != study["train"].get(k)}
+    assert differ == {"phase2_epochs", "phase3_epochs", "threads"}
+    assert study["train"]["phase2_epochs"] < cpu["train"]["phase2_epochs"]
+    assert study["train"]["phase3_epochs"] < cpu["train"]["phase3_epochs"]
+    assert {k: v for k, v in cpu.items() if k != "train"} == \
+        {k: v for k, v in study.items() if k != "train"}
