@@ -422,26 +422,7 @@ def evaluate(model_dir, data_path, out_dir=None, baselines: bool = True,
     if velocity_beats != 0:
         vel, profiles = _velocity_metrics(model, meta, splits, velocity_beats, info)
     info["seconds"]["velocity"] = time.perf_counter() - t1
-    metrics: dict = {}
-    for s, split in splits.items():
-        block = {}
-        for name, p in preds[s].items():
-            m = bp_metrics(p, split.bp)
-            m["velocity_rmse_cm_s"] = vel.get(s) if name == "spinn" else None
-            block[name] = m
-        if s == "test":
-            metrics.update(block)
-        elif s.startswith(EXTERNAL):
-            name = s[len(EXTERNAL):]
-            unseen = unseen_beats(split, data.train)
-            info["external"][name]["beats_unseen_in_training"] = int(unseen.sum())
-            if unseen.any():
-                block["spinn_unseen_beats"] = {**bp_metrics(preds[s]["spinn"][unseen],
-                                                            split.bp[unseen]),
-                                               "velocity_rmse_cm_s": None}
-            metrics.setdefault("external", {})[name] = block
-        else:
-            metrics[s] = block
+    metrics = _metric_blocks(preds, splits, vel, data.train, info)
     info["figures"] = _figures(preds, splits, profiles, out_dir)
     info["seconds"]["total"] = time.perf_counter() - t0
     metrics["info"] = info
@@ -464,6 +445,34 @@ def _check_evaluate_args(model_dir: Path, out_dir: Path, velocity_beats) -> None
             velocity_beats, int) or velocity_beats < 0):
         raise ValueError(f"velocity_beats = {velocity_beats!r} is outside the allowed range: "
                          "None (all beats) or an integer >= 0")
+
+
+def _metric_blocks(preds: dict, splits: dict, vel: dict, train: BeatSplit,
+                   info: dict) -> dict:
+    """metrics.json's model blocks: the test split's at the top level, the others under
+    their split's name, the external sets under ``external`` (with the sPINN on their
+    beats unseen in ``train``, counted in ``info``)."""
+    metrics: dict = {}
+    for s, split in splits.items():
+        block = {}
+        for name, p in preds[s].items():
+            m = bp_metrics(p, split.bp)
+            m["velocity_rmse_cm_s"] = vel.get(s) if name == "spinn" else None
+            block[name] = m
+        if s == "test":
+            metrics.update(block)
+        elif s.startswith(EXTERNAL):
+            name = s[len(EXTERNAL):]
+            unseen = unseen_beats(split, train)
+            info["external"][name]["beats_unseen_in_training"] = int(unseen.sum())
+            if unseen.any():
+                block["spinn_unseen_beats"] = {**bp_metrics(preds[s]["spinn"][unseen],
+                                                            split.bp[unseen]),
+                                               "velocity_rmse_cm_s": None}
+            metrics.setdefault("external", {})[name] = block
+        else:
+            metrics[s] = block
+    return metrics
 
 
 def unseen_beats(split: BeatSplit, train: BeatSplit) -> np.ndarray:
