@@ -137,16 +137,20 @@ def _cmd_evaluate(args) -> int:
 
 
 def parse_external(items) -> dict:
-    """``--external NAME=FILE[,FILE ...]`` items -> {name: [files]}, the files checked."""
-    from .data import check_data_paths
+    """``--external NAME=FILE[,FILE ...]`` items -> {name: [files]}, checked by
+    `spinn.evaluate.check_external` (names and files)."""
+    from .evaluate import check_external
 
     out: dict = {}
     for item in items or ():
         name, sep, files = item.partition("=")
-        if not sep or not name or not files or ":" in name or "/" in name or name in out:
-            raise ValueError(f"--external = {item!r}; allowed: NAME=FILE[,FILE ...] with a "
-                             "new NAME without ':' or '/'")
-        out[name] = check_data_paths(files.split(","))
+        allowed = f"--external = {item!r}; allowed: NAME=FILE[,FILE ...] with a new NAME"
+        if not sep or not files or name in out:
+            raise ValueError(allowed)
+        try:
+            out.update(check_external({name: files.split(",")}))
+        except ValueError as exc:
+            raise ValueError(f"{allowed}: {exc}") from None
     return out
 
 

@@ -549,6 +549,28 @@ def _signal_scale(x: np.ndarray, mean: np.ndarray) -> float:
     return float(x0.std()) if x0.std() > 0 else 1.0
 
 
+def _raw_inputs(d: dict, rows: np.ndarray, sig: np.ndarray, cfg: dict):
+    """(resistance (n, L) ohm, each channel's beat means [(n,)], raw y (n, k)) of ``rows``:
+    y = [period, the channels' beat means, *metadata] before standardisation."""
+    res = sig[:, cfg["signals"].index("resistance")] if "resistance" in cfg["signals"] \
+        else d["resistance"][rows]
+    mean_r = res.mean(axis=1)
+    means = [mean_r if s == "resistance" else sig[:, i].mean(axis=1)
+             for i, s in enumerate(cfg["signals"])]
+    aug_raw = np.column_stack([d["period"][rows], *means,
+                               *[d[m][rows] for m in cfg["metadata"]]])
+    return res, means, aug_raw
+
+
+def _beat_split(d: dict, rows, res, bp, aug, sig, cfg: dict) -> BeatSplit:
+    """The rows ``rows`` of the read files ``d`` as one split (signals already filtered)."""
+    return BeatSplit(res, bp, d["period"][rows], res.mean(axis=1), aug,
+                     d[cfg["subject_key"]][rows].astype(str), d["beat_index"][rows],
+                     d["record"][rows], rows,
+                     {k: v[rows] for k, v in d["hemodynamics"].items()}, sig,
+                     d["anatomy"][rows])
+
+
 def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
     """Load dataset file(s) (``path``: one NetCDF written by `studies.hemodynamic.dataset` or
     a list of them, concatenated, e.g. real-ABP beats plus generator beats), split, filter and
@@ -575,13 +597,8 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
     if counts["kept"]["train"] < 2:
         raise ValueError(f"the training split has {counts['kept']['train']} beats after "
                          "filtering; allowed: >= 2 (more data or smaller val/test fractions)")
-    res = sig[:, cfg["signals"].index("resistance")] if "resistance" in cfg["signals"] \
-        else d["resistance"][rows]
+    res, means, aug_raw = _raw_inputs(d, rows, sig, cfg)
     mean_r = res.mean(axis=1)
-    means = [mean_r if s == "resistance" else sig[:, i].mean(axis=1)
-             for i, s in enumerate(cfg["signals"])]
-    aug_raw = np.column_stack([d["period"][rows], *means,
-                               *[d[m][rows] for m in cfg["metadata"]]])
     train = keep & (label == 0)
     aug_mean, aug_sd = aug_raw[train].mean(axis=0), _std(aug_raw[train])
     aug = (aug_raw - aug_mean) / aug_sd
@@ -600,10 +617,7 @@ def load_spinn_data(path, config: dict, seed: int = 0) -> SpinnData:
     if not all(math.isfinite(v) for v in (scales["resistance_scale"], scales["bp_mean"],
                                            scales["bp_scale"], *scales["signal_scales"])):
         raise ValueError("non-finite signal or BP in the training split")
-    whole = BeatSplit(res, bp, d["period"][rows], mean_r, aug, units.astype(str),
-                      d["beat_index"][rows], d["record"][rows], rows,
-                      {k: v[rows] for k, v in d["hemodynamics"].items()}, sig,
-                      d["anatomy"][rows])
+    whole = _beat_split(d, rows, res, bp, aug, sig, cfg)
     split = {n: whole.take(keep & (label == i)) for i, n in enumerate(SPLIT_NAMES)}
     return SpinnData(**split, scales=scales, source=";".join(str(p) for p in paths),
                      phase=d["phase"])
@@ -635,16 +649,10 @@ def load_external_split(path, scales: dict) -> tuple[BeatSplit, dict]:
         keep &= ~out
         if cfg["project"]:
             x[:] = filt.reconstruct(x)
-    res = sig[:, cfg["signals"].index("resistance")] if "resistance" in cfg["signals"] \
-        else d["resistance"]
-    means = [res.mean(axis=1) if s == "resistance" else sig[:, i].mean(axis=1)
-             for i, s in enumerate(cfg["signals"])]
-    aug_raw = np.column_stack([d["period"], *means, *[d[m] for m in cfg["metadata"]]])
-    aug = (aug_raw - np.asarray(scales["aug_mean"])) / np.asarray(scales["aug_sd"])
     rows = np.arange(n)
-    whole = BeatSplit(res, bp, d["period"], res.mean(axis=1), aug,
-                      d[cfg["subject_key"]].astype(str), d["beat_index"], d["record"], rows,
-                      dict(d["hemodynamics"]), sig, d["anatomy"])
+    res, _, aug_raw = _raw_inputs(d, rows, sig, cfg)
+    aug = (aug_raw - np.asarray(scales["aug_mean"])) / np.asarray(scales["aug_sd"])
+    whole = _beat_split(d, rows, res, bp, aug, sig, cfg)
     counts = {"beats_in_files": int(n), "kept": int(keep.sum()), "dropped_by_filter": dropped,
               "sources": [str(p) for p in paths]}
     return whole.take(keep), counts

@@ -493,7 +493,7 @@ def check_external(external) -> dict:
     out = {}
     for name, paths in external.items():
         if not isinstance(name, str) or not name or ":" in name or "/" in name:
-            raise ValueError(f"external name {name!r}; allowed: a non-empty name without "
+            raise ValueError(f"external name {name!r}; allowed: a non-empty NAME without "
                              "':' or '/'")
         out[name] = check_data_paths(paths)
     return out
